@@ -1,0 +1,17 @@
+# Modules in dependency order: each may use only those listed before it.
+cadinspect_module(util DEPS nlohmann_json::nlohmann_json spdlog::spdlog TBB::tbb)
+
+# Test helpers shared by every module's tests (temporary folders, shared data).
+add_library(cadinspect_testing INTERFACE)
+target_include_directories(cadinspect_testing INTERFACE ${CADINSPECT_SOURCE_ROOT})
+target_compile_definitions(cadinspect_testing INTERFACE
+  CADINSPECT_SHARED_DIR="${CADINSPECT_SHARED_DIR}")
+
+set(CADINSPECT_OCCT_LIBS TKernel TKMath TKG3d TKBRep TKTopAlgo TKMesh TKXSBase TKSTEP TKXDESTEP
+    TKXCAF TKLCAF TKCAF TKCDF TKV3d TKService)
+cadinspect_module(geometry DEPS cadinspect_util Eigen3::Eigen assimp::assimp ${CADINSPECT_OCCT_LIBS})
+target_include_directories(cadinspect_geometry PRIVATE ${OpenCASCADE_INCLUDE_DIR})
+cadinspect_module(camera DEPS cadinspect_geometry)
+cadinspect_module(render DEPS cadinspect_camera embree TBB::tbb opencv_core opencv_imgproc)
+cadinspect_module(io DEPS cadinspect_render opencv_imgcodecs)
+cadinspect_module(sim DEPS cadinspect_io)
