@@ -1,0 +1,107 @@
+// The demo: the foundation's chain on the embedded sample. It builds the procedural
+// sample assembly, gives the true scene a missing, a misplaced and a wrong part,
+// simulates the station (camera images with believed poses a pixel or two off), writes
+// the dataset folder, reads it back as any recorded dataset, renders the nominal CAD at
+// the believed poses, and writes side-by-side comparison images and a summary.
+#include <opencv2/imgproc.hpp>
+
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+
+#include "commands.h"
+#include "cadinspect/io/dataset.h"
+#include "cadinspect/io/image_io.h"
+#include "cadinspect/render/renderer.h"
+#include "cadinspect/sim/sample_models.h"
+#include "cadinspect/sim/station.h"
+#include "cadinspect/util/files.h"
+#include "cadinspect/util/json.h"
+
+namespace cadinspect::app {
+
+Action RegisterDemo(CLI::App& app) {
+  struct Options {
+    std::string out = "demo-out";
+    std::uint64_t seed = 1;
+    int views = 4;
+    bool overwrite = false;
+  };
+  auto o = std::make_shared<Options>();
+  app.add_option("--out", o->out, "output folder")->capture_default_str();
+  app.add_option("--seed", o->seed, "sample and defect seed")->capture_default_str();
+  app.add_option("--views", o->views, "number of views")->capture_default_str();
+  app.add_flag("--overwrite", o->overwrite, "replace the files of an existing output folder");
+  return [o]() {
+    namespace fs = std::filesystem;
+    const fs::path out(o->out);
+    PrepareOutputFolder(out, o->overwrite);
+
+    SampleAssemblyOptions sample;
+    sample.seed = o->seed;
+    const Assembly nominal = MakeSampleAssembly(sample);
+    RandomDefectOptions defect_options;
+    defect_options.seed = o->seed;
+    const TrueScene scene = MakeTrueScene(nominal, MakeRandomDefects(nominal, defect_options));
+    OrbitOptions orbit;
+    orbit.count = o->views;
+    const ViewSet planned = MakeOrbitViews(nominal, DefaultInspectionCamera(), orbit);
+    StationOptions station;
+    station.seed = o->seed;
+    station.camera.blur_sigma_px = 0.6;
+    station.camera.vignetting = 0.15;
+    const SimulatedViews simulated = SimulateViews(nominal, scene, planned, station);
+    const fs::path dataset_folder = out / "dataset";
+    WriteDataset(dataset_folder, nominal, simulated.views, simulated.images, simulated.truth, true);
+
+    // Read it back like any recorded dataset: inspection never sees the true scene.
+    DatasetReadOptions read;
+    read.read_truth = true;
+    const Dataset dataset = ReadDataset(dataset_folder, read);
+    const Raycaster nominal_raycaster(dataset.assembly);
+    Json summary = {{"assembly", dataset.assembly.name},
+                    {"parts", dataset.assembly.parts.size()},
+                    {"triangles", dataset.assembly.TriangleCount()},
+                    {"views", Json::array()},
+                    {"truth", Json::object()}};
+    std::cout << "cadinspect demo: sample " << dataset.assembly.name << ", " << dataset.assembly.parts.size()
+              << " parts (" << dataset.assembly.InspectedPartIndices().size() << " inspected), "
+              << dataset.assembly.TriangleCount() << " triangles\n";
+    for (const auto& [name, part] : dataset.truth->parts) {
+      summary["truth"][name] = ToString(part.state);
+      if (part.state != PartState::kPresent)
+        std::cout << "  true scene: " << name << " " << ToString(part.state) << " (" << part.note << ")\n";
+    }
+    for (const View& view : dataset.views.views) {
+      const cv::Mat captured = dataset.LoadImage(view);
+      RenderOptions options;
+      options.triangle_id = false;
+      options.normal = false;
+      const RenderBuffers nominal_render =
+          Render(nominal_raycaster, dataset.views.CameraOf(view), view.cam_from_world, options);
+      cv::Mat expected = GreyToByte(nominal_render.shaded), difference;
+      cv::absdiff(captured, expected, difference);
+      difference.convertTo(difference, CV_8U, 4.0);  // amplified to be seen
+      cv::Mat row;
+      cv::hconcat(std::vector<cv::Mat>{captured, expected, difference}, row);
+      cv::Mat small;
+      cv::resize(row, small, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
+      WriteImage(out / ("compare_" + view.id + ".png"), small);
+      WriteImage(out / ("part_id_" + view.id + ".png"), PartIdToColour(nominal_render.part_id));
+      const double mean_difference = cv::mean(difference)[0];
+      const double error_px = dataset.truth->reprojection_error_px.at(view.id);
+      summary["views"].push_back({{"id", view.id},
+                                  {"assembly_pixels", cv::countNonZero(nominal_render.part_id >= 0)},
+                                  {"mean_abs_difference", mean_difference},
+                                  {"believed_pose_error_px", error_px}});
+      std::cout << std::fixed << std::setprecision(2) << "  " << view.id << ": believed pose " << error_px
+                << " px off; mean |captured - nominal render| " << mean_difference << " grey levels\n";
+    }
+    WriteJsonFile(out / "summary.json", summary);
+    std::cout << "wrote " << dataset_folder.string() << " (dataset), compare_*.png (captured | nominal "
+              << "render | difference), summary.json\n";
+    return 0;
+  };
+}
+
+}  // namespace cadinspect::app

@@ -1,0 +1,72 @@
+#include <iostream>
+
+#include "commands.h"
+#include "scene_options.h"
+#include "cadinspect/io/dataset.h"
+#include "cadinspect/sim/station.h"
+#include "cadinspect/sim/true_scene.h"
+#include "cadinspect/util/error.h"
+
+namespace cadinspect::app {
+
+Action RegisterSimulate(CLI::App& app) {
+  struct Options {
+    SceneOptions scene;
+    std::string out;
+    std::vector<std::string> defects;
+    int random_missing = 0, random_misplaced = 0, random_wrong = 0;
+    std::uint64_t seed = 1;
+    bool robot = false;
+    double tracking_error_px = 1.5;
+    double noise = 0.01, blur = 0.6, vignetting = 0.15;
+    bool overwrite = false;
+  };
+  auto o = std::make_shared<Options>();
+  o->scene.Add(app, false);
+  app.add_option("--out", o->out, "dataset folder to write")->required();
+  app.add_option("--defect", o->defects,
+                 "a defect of the true scene: NAME:missing, NAME:moved:DX,DY,DZ (mm, part frame), "
+                 "NAME:turned:DEG (about the part's z), NAME:wrong");
+  app.add_option("--random-missing", o->random_missing, "random missing parts")->capture_default_str();
+  app.add_option("--random-misplaced", o->random_misplaced, "random misplaced parts")->capture_default_str();
+  app.add_option("--random-wrong", o->random_wrong, "random wrong parts")->capture_default_str();
+  app.add_option("--seed", o->seed, "seed of random defects, tracking errors and noise")->capture_default_str();
+  app.add_flag("--robot", o->robot, "poses are commanded to the simulated robot (its error model) instead of tracked");
+  app.add_option("--tracking-error", o->tracking_error_px, "RMS reprojection error of believed poses, px")->capture_default_str();
+  app.add_option("--noise", o->noise, "sensor noise sigma, grey 0..1")->capture_default_str();
+  app.add_option("--blur", o->blur, "optical blur sigma, px")->capture_default_str();
+  app.add_option("--vignetting", o->vignetting, "darkening at the corners, 0..1")->capture_default_str();
+  app.add_flag("--overwrite", o->overwrite, "replace an existing dataset folder");
+  return [o]() {
+    const Assembly nominal = o->scene.LoadAssembly();
+    const ViewSet planned = o->scene.LoadViews(nominal);
+    std::vector<PartDefect> defects = ParseDefectList(o->defects, nominal);
+    if (o->random_missing + o->random_misplaced + o->random_wrong > 0) {
+      RandomDefectOptions random;
+      random.seed = o->seed;
+      random.missing = o->random_missing;
+      random.misplaced = o->random_misplaced;
+      random.wrong_part = o->random_wrong;
+      for (auto& d : MakeRandomDefects(nominal, random)) defects.push_back(d);
+    }
+    const TrueScene scene = MakeTrueScene(nominal, defects);
+    StationOptions station;
+    station.seed = o->seed;
+    station.camera.seed = o->seed;
+    station.camera.noise_sigma = o->noise;
+    station.camera.blur_sigma_px = o->blur;
+    station.camera.vignetting = o->vignetting;
+    station.tracking_error_px = o->tracking_error_px;
+    station.pose_source = o->robot ? PoseSource::kRobot : PoseSource::kTracking;
+    const SimulatedViews simulated = SimulateViews(nominal, scene, planned, station);
+    WriteDataset(o->out, nominal, simulated.views, simulated.images, simulated.truth, o->overwrite);
+    std::cout << "wrote " << o->out << ": " << simulated.views.views.size() << " views of " << nominal.name
+              << ", " << defects.size() << " defect(s)\n";
+    for (const auto& d : defects) std::cout << "  " << d.part << ": " << ToString(d.state) << " (" << d.note << ")\n";
+    for (const auto& [id, error] : simulated.truth.reprojection_error_px)
+      std::cout << "  " << id << ": believed pose off by " << error << " px RMS\n";
+    return 0;
+  };
+}
+
+}  // namespace cadinspect::app

@@ -1,0 +1,20 @@
+// The commands of the cadinspect program. Each parses its options into structs and calls
+// library functions; the CLI layer only translates failures into messages and exit codes.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <functional>
+#include <string>
+
+namespace cadinspect::app {
+
+// A command registers its sub-app and returns the action to run when it was chosen.
+using Action = std::function<int()>;
+
+Action RegisterInfo(CLI::App& app);
+Action RegisterRender(CLI::App& app);
+Action RegisterSimulate(CLI::App& app);
+Action RegisterDemo(CLI::App& app);
+
+}  // namespace cadinspect::app
