@@ -40,7 +40,7 @@ cv::Mat SimCamera::Capture(const Rigid3& exact_cam_from_world, std::uint64_t sho
 cv::Mat ApplySensor(const cv::Mat& clean, const SimCameraOptions& options, std::uint64_t shot) {
   cv::Mat image = clean.clone();
   if (options.blur_sigma_px > 0) cv::GaussianBlur(image, image, cv::Size(0, 0), options.blur_sigma_px);
-  const double half_diagonal = 0.5 * std::hypot(image.cols, image.rows);
+  const double half_diagonal = std::max(1e-9, 0.5 * std::hypot(image.cols - 1, image.rows - 1));  // centre to corner pixel
   cv::Mat out(image.size(), CV_8U);
   tbb::parallel_for(0, image.rows, [&](int r) {
     Random random = Random::Stream(options.seed ^ (shot * 0x9E3779B97F4A7C15ull), static_cast<std::uint64_t>(r));

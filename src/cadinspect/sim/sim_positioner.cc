@@ -80,7 +80,7 @@ Rigid3 SimPositioner::Reach(const Rigid3& commanded) const {
 }
 
 double PaperOrientationCosineDistance(const Rigid3& a, const Rigid3& b) {
-  auto euler = [](const Rigid3& pose) {
+  auto euler = [](const Rigid3& pose) -> Eigen::Vector3d {  // a value: not an Eigen expression of temporaries
     // Roll-pitch-yaw (x, y, z) in degrees: R = Rz(yaw) Ry(pitch) Rx(roll).
     const Eigen::Matrix3d& r = pose.rotation();
     const double pitch = std::asin(std::clamp(-r(2, 0), -1.0, 1.0));
@@ -88,7 +88,11 @@ double PaperOrientationCosineDistance(const Rigid3& a, const Rigid3& b) {
     const double yaw = std::atan2(r(1, 0), r(0, 0));
     return Eigen::Vector3d(roll, pitch, yaw) * 180.0 / std::numbers::pi;
   };
-  const Eigen::Vector3d ea = euler(a), eb = euler(b);
+  const Eigen::Vector3d ea = euler(a);
+  Eigen::Vector3d eb = euler(b);
+  // Angles near +-180 deg wrap: take b's angles on the branch nearest a's, so that a small
+  // rotation gives a small distance (the paper's raw formula jumps there).
+  for (int i = 0; i < 3; ++i) eb(i) = ea(i) + std::remainder(eb(i) - ea(i), 360.0);
   const double na = ea.norm(), nb = eb.norm();
   if (na == 0 || nb == 0) return na == nb ? 0.0 : 1.0;
   return 1.0 - ea.dot(eb) / (na * nb);

@@ -62,7 +62,8 @@ class SimPositioner {
 };
 
 // The paper's orientation error C_m: the cosine distance between the (roll, pitch, yaw)
-// vectors of two poses, in degrees (xyz Euler angles of world_from_cam).
+// vectors of two poses, in degrees (xyz Euler angles of world_from_cam), with b's angles
+// unwrapped to the branch nearest a's.
 double PaperOrientationCosineDistance(const Rigid3& a_world_from_cam, const Rigid3& b_world_from_cam);
 
 }  // namespace cadinspect
