@@ -2,3 +2,8 @@ file(GLOB app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(cadinspect ${app_sources})
 target_link_libraries(cadinspect PRIVATE cadinspect_sim)
 target_compile_definitions(cadinspect PRIVATE CADINSPECT_VERSION="${PROJECT_VERSION}")
+
+if(CADINSPECT_TESTS)
+  add_test(NAME cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_test.sh $<TARGET_FILE:cadinspect>)
+  set_tests_properties(cli_test PROPERTIES ENVIRONMENT "CADINSPECT_SHARED_DIR=${CADINSPECT_SHARED_DIR}" TIMEOUT 300)
+endif()

@@ -81,14 +81,14 @@ Action RegisterDemo(CLI::App& app) {
           Render(nominal_raycaster, dataset.views.CameraOf(view), view.cam_from_world, options);
       cv::Mat expected = GreyToByte(nominal_render.shaded), difference;
       cv::absdiff(captured, expected, difference);
-      difference.convertTo(difference, CV_8U, 4.0);  // amplified to be seen
+      const double mean_difference = cv::mean(difference)[0];
+      difference.convertTo(difference, CV_8U, 4.0);  // amplified 4x to be seen
       cv::Mat row;
       cv::hconcat(std::vector<cv::Mat>{captured, expected, difference}, row);
       cv::Mat small;
       cv::resize(row, small, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
       WriteImage(out / ("compare_" + view.id + ".png"), small);
       WriteImage(out / ("part_id_" + view.id + ".png"), PartIdToColour(nominal_render.part_id));
-      const double mean_difference = cv::mean(difference)[0];
       const double error_px = dataset.truth->reprojection_error_px.at(view.id);
       summary["views"].push_back({{"id", view.id},
                                   {"assembly_pixels", cv::countNonZero(nominal_render.part_id >= 0)},

@@ -62,8 +62,13 @@ int main(int argc, char** argv) {
         std::cerr << "cadinspect: help: no command named '" << help_topic << "'\n";
         return 2;
       }
-      std::cout << app.help();
-      return app.get_subcommands().empty() && !app.got_subcommand(help) ? 2 : 0;
+      // The whole program's help (App::help() would describe the chosen subcommand).
+      std::cout << app.get_formatter()->make_help(&app, "", CLI::AppFormatMode::Normal);
+      if (!app.got_subcommand(help)) {
+        std::cerr << "cadinspect: expected a command (see above, or cadinspect help)\n";
+        return 2;
+      }
+      return 0;
     }
     for (const auto& [command, action] : actions)
       if (app.got_subcommand(command)) return action();

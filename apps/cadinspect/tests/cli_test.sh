@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# End-to-end tests of the cadinspect program: exit codes (0 success, 1 runtime failure,
+# 2 bad usage or input), one-line errors naming the file and key, and the commands'
+# outputs. Usage: cli_test.sh PATH_TO_CADINSPECT
+set -u
+bin=$1
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+passed=0
+failed=0
+
+check() {  # check NAME EXPECTED_RC STDERR_PATTERN -- command...
+  local name=$1 expected=$2 pattern=$3
+  shift 4
+  "$@" > "$work/out" 2> "$work/err"
+  local rc=$?
+  if [ "$rc" -ne "$expected" ]; then
+    echo "FAIL $name: exit $rc, expected $expected"; sed 's/^/  | /' "$work/err" | head -5; failed=$((failed + 1)); return
+  fi
+  if [ -n "$pattern" ] && ! grep -Eq -- "$pattern" "$work/err" "$work/out"; then
+    echo "FAIL $name: output lacks /$pattern/"; sed 's/^/  | /' "$work/err" | head -5; failed=$((failed + 1)); return
+  fi
+  if [ "$expected" -eq 2 ] && [ "$(wc -l < "$work/err")" -ne 1 ]; then
+    echo "FAIL $name: an input error must be one line on stderr"; cat "$work/err"; failed=$((failed + 1)); return
+  fi
+  echo "ok   $name"; passed=$((passed + 1))
+}
+
+check version 0 '^cadinspect [0-9]+\.[0-9]+' -- "$bin" version
+check help 0 'simulate' -- "$bin" help
+check help-command 0 '--out' -- "$bin" help render
+for command in info render simulate demo; do
+  check "$command --help" 0 'Usage|OPTIONS|Options' -- "$bin" "$command" --help
+done
+check no-command 2 'Commands|Subcommands|SUBCOMMANDS' -- "$bin"
+check unknown-command 2 'cadinspect' -- "$bin" frobnicate
+check unknown-option 2 'cadinspect' -- "$bin" simulate --sample 1 --out "$work/x" --bogus
+
+# simulate, then info and render on what it wrote
+check simulate 0 'wrote' -- "$bin" simulate --sample 3 --orbit 2 --defect bolt_1:missing --random-misplaced 1 --out "$work/ds"
+for f in assembly.json views.json truth.json images/v00.png images/v01.png; do
+  if [ -f "$work/ds/$f" ]; then echo "ok   simulate wrote $f"; passed=$((passed + 1)); else echo "FAIL simulate did not write $f"; failed=$((failed + 1)); fi
+done
+check truth-has-defect 0 '"missing"' -- grep -A2 '"bolt_1"' "$work/ds/truth.json"
+check simulate-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" simulate --sample 3 --orbit 1 --out "$work/ds"
+check simulate-overwrite 0 'wrote' -- "$bin" simulate --sample 3 --orbit 1 --out "$work/ds" --overwrite
+check info-dataset 0 'views: 1' -- "$bin" info "$work/ds"
+check info-assembly 0 'base_plate' -- "$bin" info "$work/ds/assembly.json"
+check info-mesh 0 '12 triangles|triangles' -- "$bin" info "$work/ds/meshes/base_plate.stl"
+check render 0 'rendered 1 view' -- "$bin" render "$work/ds" --out "$work/render" --hide bolt_2
+for f in v00_shaded.png v00_depth.npy v00_depth.png v00_part_id.npy v00_part_id.png v00_triangle_id.npy v00_normal.npy; do
+  if [ -s "$work/render/$f" ]; then echo "ok   render wrote $f"; passed=$((passed + 1)); else echo "FAIL render did not write $f"; failed=$((failed + 1)); fi
+done
+check render-unknown-part 2 'hide.*no part named' -- "$bin" render "$work/ds" --out "$work/render2" --hide nope
+check simulate-bad-defect 2 'defect' -- "$bin" simulate --sample 3 --defect nope:missing --out "$work/ds3"
+check simulate-neither 2 'assembly/--sample' -- "$bin" simulate --out "$work/ds4"
+
+# bad input names the file and the key
+cp -r "$work/ds" "$work/bad"
+sed -i '0,/"inspect"/s/"inspect"/"inspekt"/' "$work/bad/assembly.json"
+check missing-key 2 'assembly.json: key .parts\[0\]\.inspect.: missing required key' -- "$bin" info "$work/bad"
+cp "$work/ds/assembly.json" "$work/bad/assembly.json"
+printf '{"format": "cadinspect.views/1", "cameras": ' > "$work/bad/views.json"
+check bad-json 2 'views.json: .*not valid JSON' -- "$bin" info "$work/bad"
+check missing-file 2 'nothing.json' -- "$bin" info "$work/nothing.json"
+check step-missing 2 'nope.stp' -- "$bin" info "$work/nope.stp"
+
+shared=${CADINSPECT_SHARED_DIR:-$(dirname "$0")/../../../../shared}
+if [ -f "$shared/data/cad/as1-oc-214.stp" ]; then
+  check info-step 0 'bolt|nut' -- "$bin" info "$shared/data/cad/as1-oc-214.stp"
+else
+  echo "skip info-step: $shared/data/cad not found"
+fi
+
+echo "$passed passed, $failed failed"
+[ "$failed" -eq 0 ]
