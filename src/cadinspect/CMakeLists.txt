@@ -8,10 +8,13 @@ target_compile_definitions(cadinspect_testing INTERFACE
   CADINSPECT_SHARED_DIR="${CADINSPECT_SHARED_DIR}")
 
 set(CADINSPECT_OCCT_LIBS TKernel TKMath TKG3d TKBRep TKTopAlgo TKMesh TKXSBase TKSTEP TKXDESTEP
-    TKXCAF TKLCAF TKCAF TKCDF TKV3d TKService)
+    TKXCAF TKLCAF TKCAF TKCDF TKV3d TKService TKPrim)
 cadinspect_module(geometry DEPS cadinspect_util Eigen3::Eigen assimp::assimp ${CADINSPECT_OCCT_LIBS})
 target_include_directories(cadinspect_geometry PRIVATE ${OpenCASCADE_INCLUDE_DIR})
-cadinspect_module(camera DEPS cadinspect_geometry)
+if(TARGET geometry_test)  # the STEP tests build their fixtures with OpenCASCADE
+  target_include_directories(geometry_test PRIVATE ${OpenCASCADE_INCLUDE_DIR})
+endif()
+cadinspect_module(camera DEPS cadinspect_geometry TEST_DEPS opencv_core opencv_calib3d)
 cadinspect_module(render DEPS cadinspect_camera embree TBB::tbb opencv_core opencv_imgproc)
 cadinspect_module(io DEPS cadinspect_render opencv_imgcodecs)
 cadinspect_module(sim DEPS cadinspect_io)
