@@ -12,7 +12,7 @@ set(CADINSPECT_OCCT_LIBS TKernel TKMath TKG3d TKBRep TKTopAlgo TKMesh TKXSBase T
 cadinspect_module(geometry DEPS cadinspect_util Eigen3::Eigen assimp::assimp ${CADINSPECT_OCCT_LIBS})
 target_include_directories(cadinspect_geometry PRIVATE ${OpenCASCADE_INCLUDE_DIR})
 if(TARGET geometry_test)  # the STEP tests build their fixtures with OpenCASCADE
-  target_include_directories(geometry_test PRIVATE ${OpenCASCADE_INCLUDE_DIR})
+  target_include_directories(geometry_test SYSTEM PRIVATE ${OpenCASCADE_INCLUDE_DIR})
 endif()
 cadinspect_module(camera DEPS cadinspect_geometry TEST_DEPS opencv_core opencv_calib3d)
 cadinspect_module(render DEPS cadinspect_camera embree TBB::tbb opencv_core opencv_imgproc)

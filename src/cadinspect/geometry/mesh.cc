@@ -90,7 +90,9 @@ Mesh Mesh::FromSoup(const std::vector<Eigen::Vector3f>& corners, const std::stri
   std::vector<Eigen::Vector3f> vertices;
   std::vector<std::uint32_t> index_of_corner(corners.size());
   const double tolerance = options.weld_tolerance_mm;
-  std::unordered_map<CellKey, std::uint32_t, CellHash> cells;
+  // A multimap: with a tolerance, one cell can hold several vertices farther apart than
+  // the tolerance, and each must stay findable.
+  std::unordered_multimap<CellKey, std::uint32_t, CellHash> cells;
   cells.reserve(corners.size());
   for (std::size_t i = 0; i < corners.size(); ++i) {
     const Eigen::Vector3f& p = corners[i];
@@ -107,10 +109,10 @@ Mesh Mesh::FromSoup(const std::vector<Eigen::Vector3f>& corners, const std::stri
       for (int dx = -1; dx <= 1 && found < 0; ++dx)
         for (int dy = -1; dy <= 1 && found < 0; ++dy)
           for (int dz = -1; dz <= 1 && found < 0; ++dz) {
-            auto it = cells.find({key.x + dx, key.y + dy, key.z + dz});
-            if (it != cells.end() &&
-                (vertices[it->second] - p).cast<double>().norm() <= tolerance)
-              found = it->second;
+            const auto [begin, end] = cells.equal_range({key.x + dx, key.y + dy, key.z + dz});
+            for (auto it = begin; it != end && found < 0; ++it)
+              if ((vertices[it->second] - p).cast<double>().norm() <= tolerance)
+                found = it->second;
           }
     }
     if (found < 0) {

@@ -135,9 +135,11 @@ Rigid3 Rigid3::operator*(const Rigid3& other) const {
 }
 
 double Rigid3::RotationAngleTo(const Rigid3& other) const {
+  // atan2 of sine and cosine: acos of the trace alone cannot resolve angles below ~2e-8.
   const Matrix3 relative = rotation_.transpose() * other.rotation_;
-  const double cosine = std::clamp((relative.trace() - 1.0) / 2.0, -1.0, 1.0);
-  return std::acos(cosine);
+  const Vector3 twice_sine_axis(relative(2, 1) - relative(1, 2), relative(0, 2) - relative(2, 0),
+                                relative(1, 0) - relative(0, 1));
+  return std::atan2(0.5 * twice_sine_axis.norm(), 0.5 * (relative.trace() - 1.0));
 }
 
 double Rigid3::TranslationDistanceTo(const Rigid3& other) const {
