@@ -1,0 +1,6 @@
+# Benchmarks: plain executables printing their figures (docs/BENCHMARKS.md).
+
+# Dense rendering of a ~1M-triangle mesh at 2104x1560; --dump-rays writes the rays and
+# the mesh for bench/open3d_raycast.py (run both with bench/run_render_bench.sh).
+add_executable(render_bench render_bench.cc)
+target_link_libraries(render_bench PRIVATE cadinspect_render)
