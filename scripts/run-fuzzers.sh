@@ -8,6 +8,7 @@ seconds=${2:-60}
 root=$(cd "$(dirname "$0")/.." && pwd)
 work=$(mktemp -d)
 status=0
+export LSAN_OPTIONS="suppressions=$root/scripts/lsan.supp${LSAN_OPTIONS:+:$LSAN_OPTIONS}"
 for fuzzer in "$bin_dir"/*_fuzz; do
   name=$(basename "$fuzzer")
   corpus="$work/$name"

@@ -102,6 +102,11 @@ std::string PlyProblem(std::string_view bytes) {
     std::string line(bytes.substr(at, end - at));
     at = end + 1;
     if (!line.empty() && line.back() == '\r') line.pop_back();
+    // A header is plain text. Other control characters (found by mesh_ply_fuzz: a
+    // vertical tab after end_header) separate words for us but not for Assimp, which
+    // then never sees the end of the header and loops.
+    for (unsigned char c : line)
+      if ((c < 0x20 && c != '\t') || c == 0x7f) return "PLY header has a control character";
     std::istringstream words(line);
     std::string keyword;
     words >> keyword;

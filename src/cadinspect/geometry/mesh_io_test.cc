@@ -245,6 +245,10 @@ TEST(MeshIoErrors, BrokenPlyHeaderAndBody) {
       "property list uchar int vertex_indices\nend_header\n";
   ExpectInputErrorNaming([&] { ReadMeshFromMemory(header + "\x01\x02", "ply", "short.ply"); },
                          "short.ply");
+  // Found by mesh_ply_fuzz: a control character glued to end_header made Assimp loop.
+  ExpectInputErrorNaming(
+      [&] { ReadMeshFromMemory("ply\nformat ascii 1.0\nelement vertex 3\nend_header\v0 2 0\n", "ply", "vt.ply"); },
+      "vt.ply");
   // The same header with a complete body reads.
   std::string body;
   const float xyz[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};

@@ -12,7 +12,8 @@ JsonNode JsonNode::Parse(const std::string& text, const std::string& file) {
   auto root = std::make_shared<Json>();
   try {
     *root = Json::parse(text);
-  } catch (const Json::parse_error& e) {
+  } catch (const Json::exception& e) {  // parse_error, and out_of_range for numbers too large
+
     std::string detail = e.what();
     const auto at = detail.find("parse error");
     if (at != std::string::npos) detail = detail.substr(at);

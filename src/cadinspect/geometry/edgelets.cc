@@ -1,0 +1,98 @@
+#include "cadinspect/geometry/edgelets.h"
+
+#include <cmath>
+#include <numbers>
+#include <unordered_map>
+
+#include "cadinspect/util/error.h"
+
+namespace cadinspect {
+namespace {
+
+void SampleEdge(const Eigen::Vector3f& a, const Eigen::Vector3f& b, std::uint32_t edge, double spacing,
+                std::vector<Edgelet>* out) {
+  const Eigen::Vector3f d = b - a;
+  const float length = d.norm();
+  if (length <= 0) return;
+  const Eigen::Vector3f direction = d / length;
+  // Evenly spaced, centred on the edge: n samples at (i + 0.5) * length / n.
+  const int n = std::max(1, static_cast<int>(std::floor(length / spacing + 0.5)));
+  for (int i = 0; i < n; ++i) {
+    const float t = (static_cast<float>(i) + 0.5f) / static_cast<float>(n);
+    out->push_back({a + t * d, direction, edge});
+  }
+}
+
+}  // namespace
+
+void EdgeletOptions::Check() const {
+  if (!(crease_angle_deg > 0 && crease_angle_deg < 180))
+    throw InputError("<options>", "crease_angle_deg", "expected 0 < angle < 180");
+  if (!(spacing_mm > 0)) throw InputError("<options>", "spacing_mm", "expected > 0");
+  if (!(min_edge_length_mm >= 0)) throw InputError("<options>", "min_edge_length_mm", "expected >= 0");
+}
+
+EdgeletModel ComputeEdgeletModel(const Mesh& mesh, const EdgeletOptions& options) {
+  options.Check();
+  EdgeletModel model;
+  model.options = options;
+  // Edge -> faces, in first-seen order so that the result is deterministic.
+  std::unordered_map<std::uint64_t, std::uint32_t> index_of;
+  std::vector<std::vector<std::uint32_t>> faces_of;
+  const auto& triangles = mesh.triangles();
+  for (std::uint32_t f = 0; f < triangles.size(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      std::uint32_t a = triangles[f][k], b = triangles[f][(k + 1) % 3];
+      if (a > b) std::swap(a, b);
+      const std::uint64_t key = (static_cast<std::uint64_t>(a) << 32) | b;
+      auto [it, inserted] = index_of.emplace(key, static_cast<std::uint32_t>(model.edges.size()));
+      if (inserted) {
+        MeshEdge edge;
+        edge.a = a;
+        edge.b = b;
+        model.edges.push_back(edge);
+        faces_of.emplace_back();
+      }
+      faces_of[it->second].push_back(f);
+    }
+  }
+  const double cos_crease = std::cos(options.crease_angle_deg * std::numbers::pi / 180.0);
+  const auto& normals = mesh.face_normals();
+  const auto& vertices = mesh.vertices();
+  for (std::uint32_t e = 0; e < model.edges.size(); ++e) {
+    MeshEdge& edge = model.edges[e];
+    const auto& faces = faces_of[e];
+    edge.normal_1 = normals[faces[0]];
+    edge.normal_2 = faces.size() >= 2 ? normals[faces[1]] : edge.normal_1;
+    edge.boundary = faces.size() == 1;
+    // Non-manifold edges (3+ faces) are creases.
+    edge.crease = !edge.boundary && (faces.size() > 2 || edge.normal_1.dot(edge.normal_2) < cos_crease);
+    const float length = (vertices[edge.b] - vertices[edge.a]).norm();
+    if (length < options.min_edge_length_mm) continue;
+    if (edge.crease || (edge.boundary && options.boundaries)) {
+      SampleEdge(vertices[edge.a], vertices[edge.b], e, options.spacing_mm, &model.static_edgelets);
+    } else if (!edge.boundary && edge.normal_1.dot(edge.normal_2) < 0.99999f) {
+      model.smooth_edges.push_back(e);  // a curved smooth edge: a silhouette candidate
+    }
+  }
+  return model;
+}
+
+std::vector<Edgelet> SilhouetteEdgelets(const EdgeletModel& model, const Mesh& mesh,
+                                        const Eigen::Vector3d& eye_or_direction, bool orthographic) {
+  std::vector<Edgelet> out;
+  const auto& vertices = mesh.vertices();
+  const Eigen::Vector3f view = eye_or_direction.cast<float>();
+  for (std::uint32_t e : model.smooth_edges) {
+    const MeshEdge& edge = model.edges[e];
+    const Eigen::Vector3f& a = vertices[edge.a];
+    // Direction from the surface towards the viewer.
+    const Eigen::Vector3f to_viewer = orthographic ? Eigen::Vector3f(-view) : Eigen::Vector3f(view - a);
+    const float s1 = edge.normal_1.dot(to_viewer), s2 = edge.normal_2.dot(to_viewer);
+    if ((s1 > 0) == (s2 > 0)) continue;
+    SampleEdge(a, vertices[edge.b], e, model.options.spacing_mm, &out);
+  }
+  return out;
+}
+
+}  // namespace cadinspect
