@@ -1,12 +1,15 @@
-# cadinspect_module(<name> DEPS ...)
+# cadinspect_module(<name> [FOLDER <path>] DEPS ...)
 # One static library per module folder src/cadinspect/<name>/, named cadinspect_<name>,
 # built from the folder's *.cc files. Files ending in _test.cc form one GoogleTest
 # binary <name>_test registered with CTest; files ending in _fuzz.cc are libFuzzer
 # entry points built by fuzz/. DEPS are linked publicly: other modules (only those
 # above it in docs/ARCHITECTURE.md) and third-party targets.
 function(cadinspect_module name)
-  cmake_parse_arguments(M "" "" "DEPS;TEST_DEPS" ${ARGN})
-  set(folder ${CMAKE_CURRENT_SOURCE_DIR}/${name})
+  cmake_parse_arguments(M "" "FOLDER" "DEPS;TEST_DEPS" ${ARGN})
+  if(NOT M_FOLDER)
+    set(M_FOLDER ${name})
+  endif()
+  set(folder ${CMAKE_CURRENT_SOURCE_DIR}/${M_FOLDER})
   file(GLOB all_sources CONFIGURE_DEPENDS ${folder}/*.cc)
   file(GLOB test_sources CONFIGURE_DEPENDS ${folder}/*_test.cc)
   file(GLOB fuzz_sources CONFIGURE_DEPENDS ${folder}/*_fuzz.cc)

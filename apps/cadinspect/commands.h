@@ -16,5 +16,7 @@ Action RegisterInfo(CLI::App& app);
 Action RegisterRender(CLI::App& app);
 Action RegisterSimulate(CLI::App& app);
 Action RegisterDemo(CLI::App& app);
+Action RegisterInspect(CLI::App& app);
+Action RegisterEvaluate(CLI::App& app);
 
 }  // namespace cadinspect::app

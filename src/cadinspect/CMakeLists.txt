@@ -18,3 +18,8 @@ cadinspect_module(camera DEPS cadinspect_geometry TEST_DEPS opencv_core opencv_c
 cadinspect_module(render DEPS cadinspect_camera embree TBB::tbb opencv_core opencv_imgproc)
 cadinspect_module(io DEPS cadinspect_render opencv_imgcodecs)
 cadinspect_module(sim DEPS cadinspect_io)
+cadinspect_module(compare DEPS cadinspect_render opencv_imgproc TEST_DEPS cadinspect_sim)
+cadinspect_module(localize DEPS cadinspect_compare TEST_DEPS cadinspect_sim)
+cadinspect_module(inspect_assembly FOLDER inspect/assembly DEPS cadinspect_localize cadinspect_io TEST_DEPS cadinspect_sim)
+cadinspect_module(eval DEPS cadinspect_util)
+cadinspect_module(report DEPS cadinspect_inspect_assembly cadinspect_eval)

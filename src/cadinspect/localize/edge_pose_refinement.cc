@@ -1,0 +1,159 @@
+#include "cadinspect/localize/edge_pose_refinement.h"
+
+#include <Eigen/Cholesky>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "cadinspect/util/error.h"
+
+namespace cadinspect {
+namespace {
+
+double Median(std::vector<double> values) {
+  if (values.empty()) return 0;
+  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
+  std::nth_element(values.begin(), mid, values.end());
+  return *mid;
+}
+
+struct Sample {
+  Eigen::Vector3d point_in_world;
+  Eigen::Vector3d direction_in_world;
+};
+
+}  // namespace
+
+void PoseRefinementOptions::Check() const {
+  if (max_iterations < 1 || max_iterations > 200) throw InputError("<options>", "refine_iterations", "expected 1..200");
+  if (!(search_half_length_px >= 1 && final_search_half_length_px >= 1))
+    throw InputError("<options>", "refine_search_half_length_px", "expected >= 1 px");
+  if (!(min_scale_px > 0)) throw InputError("<options>", "refine_min_scale_px", "expected > 0");
+  if (min_edgelets < 6) throw InputError("<options>", "refine_min_edgelets", "expected >= 6");
+}
+
+PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& camera, const Rigid3& believed,
+                                       const Assembly& assembly, const Raycaster& raycaster,
+                                       const std::vector<std::vector<Edgelet>>& part_edgelets,
+                                       const PoseRefinementOptions& options, const FilterOptions& filter) {
+  options.Check();
+  PoseRefinementResult result;
+  result.cam_from_world = believed;
+  if (!options.enabled) {
+    result.stop_reason = "disabled";
+    return result;
+  }
+  // Visible edgelets at the believed pose, context parts first.
+  auto collect = [&](bool context_only) {
+    std::vector<Sample> samples;
+    for (std::size_t p = 0; p < assembly.parts.size(); ++p) {
+      const Part& part = assembly.parts[p];
+      if (context_only && part.inspect) continue;
+      const auto projected = ProjectEdgelets(part_edgelets[p], part.world_from_part, camera, believed, filter);
+      // Visibility only (a context edge near another edge is fine for the pose).
+      const auto status = FilterEdgelets(raycaster, camera, believed, static_cast<int>(p), projected, 0.0, filter);
+      for (std::size_t i = 0; i < projected.size(); ++i) {
+        if (status[i] != EdgeletStatus::kConsidered) continue;
+        samples.push_back({projected[i].point_in_world,
+                           part.world_from_part.Rotate(part_edgelets[p][i].direction.cast<double>())});
+      }
+    }
+    return samples;
+  };
+  std::vector<Sample> samples = collect(true);
+  if (static_cast<int>(samples.size()) < options.min_edgelets && options.fall_back_to_all_parts) {
+    samples = collect(false);
+    result.used_all_parts = true;
+  }
+  result.edgelets = static_cast<int>(samples.size());
+  if (static_cast<int>(samples.size()) < options.min_edgelets) {
+    result.stop_reason = "too few visible edgelets";
+    return result;
+  }
+
+  Rigid3 pose = believed;
+  MatchOptions match;
+  match.max_orientation_deg = options.max_orientation_deg;
+  std::vector<double> residuals;
+  std::vector<Eigen::Matrix<double, 1, 6>> rows;
+  for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
+    match.search_half_length_px = iteration < 3 ? options.search_half_length_px : options.final_search_half_length_px;
+    residuals.clear();
+    rows.clear();
+    for (const Sample& s : samples) {
+      ProjectedEdgelet e;
+      const Eigen::Vector3d p_cam = pose * s.point_in_world;
+      Eigen::Vector2d a, b;
+      const double step = 0.05;
+      if (!camera.Project(p_cam, &e.pixel) || !camera.Project(pose * (s.point_in_world - step * s.direction_in_world), &a) ||
+          !camera.Project(pose * (s.point_in_world + step * s.direction_in_world), &b))
+        continue;
+      if (!camera.IsInside(e.pixel, 1.0) || (b - a).norm() < 1e-9) continue;
+      const Eigen::Vector2d u = (b - a).normalized();
+      e.normal = Eigen::Vector2d(-u.y(), u.x());
+      const EdgeMatch m = MatchAlongNormal(edges, e, match);
+      if (!m.found) continue;
+      // residual = n . (projection - edge) = -offset; d residual / d twist = n^T J.
+      residuals.push_back(-m.offset_px);
+      rows.push_back(e.normal.transpose() * camera.ProjectPoseJacobian(p_cam));
+    }
+    if (static_cast<int>(residuals.size()) < options.min_edgelets) {
+      result.stop_reason = "too few matched edgelets";
+      break;
+    }
+    std::vector<double> absolute(residuals.size());
+    for (std::size_t i = 0; i < residuals.size(); ++i) absolute[i] = std::abs(residuals[i]);
+    const double median = Median(absolute);
+    if (iteration == 0) result.initial_median_px = median;
+    result.final_median_px = median;
+    const double scale = std::max(options.min_scale_px, 1.4826 * median);
+    const double c = 4.685 * scale;
+    Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    int inliers = 0;
+    for (std::size_t i = 0; i < residuals.size(); ++i) {
+      const double r = residuals[i];
+      if (std::abs(r) >= c) continue;
+      const double t = 1 - (r / c) * (r / c);
+      const double w = t * t;
+      h += w * rows[i].transpose() * rows[i];
+      g += w * rows[i].transpose() * r;
+      ++inliers;
+    }
+    result.inliers = inliers;
+    if (inliers < options.min_edgelets) {
+      result.stop_reason = "too few inliers";
+      break;
+    }
+    // Levenberg-style damping keeps poorly constrained directions still.
+    const double damping = 1e-6 * h.trace() / 6.0 + 1e-12;
+    h.diagonal().array() += damping;
+    const Eigen::Matrix<double, 6, 1> delta = -h.ldlt().solve(g);
+    if (!delta.allFinite()) {
+      result.stop_reason = "singular system";
+      break;
+    }
+    pose = Rigid3::Exp(delta) * pose;
+    result.iterations = iteration + 1;
+    if (delta.head<3>().norm() < 1e-4 && delta.tail<3>().norm() < 1e-7) {
+      result.stop_reason = "converged";
+      break;
+    }
+    if (iteration + 1 == options.max_iterations) result.stop_reason = "iteration limit";
+  }
+  // Reject a divergence: the correction must stay within what a tracker's error can be.
+  const Rigid3 correction = pose * believed.Inverse();
+  const double moved_mm = (pose.Inverse().translation() - believed.Inverse().translation()).norm();
+  const double turned_deg = correction.RotationAngleTo(Rigid3()) * 180 / std::numbers::pi;
+  if (result.iterations > 0 && moved_mm <= options.max_translation_mm && turned_deg <= options.max_rotation_deg &&
+      result.final_median_px <= result.initial_median_px + 0.25) {
+    result.cam_from_world = pose;
+    result.refined = true;
+  } else if (result.iterations > 0) {
+    result.stop_reason += "; rejected (moved " + std::to_string(moved_mm) + " mm, " + std::to_string(turned_deg) + " deg)";
+  }
+  return result;
+}
+
+}  // namespace cadinspect

@@ -1,0 +1,56 @@
+// Edge-based refinement of a believed camera pose (the moving-edge principle of ViSP's
+// model-based tracker): the visible edgelets of the *context* parts are projected, the
+// nearest image edge of the right orientation is searched along each normal, and the
+// pose is moved to minimise the distances along the normals, robustly (Tukey's
+// biweight, scale from the median absolute deviation), by Gauss-Newton on se(3). The
+// elements under inspection are left out so that a missing or moved element cannot pull
+// the pose towards its own wrong place.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "cadinspect/camera/camera.h"
+#include "cadinspect/compare/edgelet_matching.h"
+#include "cadinspect/compare/image_edges.h"
+#include "cadinspect/geometry/assembly.h"
+#include "cadinspect/geometry/edgelets.h"
+#include "cadinspect/render/raycaster.h"
+
+namespace cadinspect {
+
+struct PoseRefinementOptions {
+  bool enabled = true;               // refine the believed pose before inspecting
+  int max_iterations = 12;           // Gauss-Newton iterations
+  double search_half_length_px = 12; // search line half length (the believed pose may be a few px off)
+  double final_search_half_length_px = 5;  // after the first iterations the search narrows to this
+  double max_orientation_deg = 25;   // gradient vs search line
+  double min_scale_px = 0.6;         // floor of the robust scale
+  int min_edgelets = 40;             // fewer matched context edgelets: fall back (see below)
+  bool fall_back_to_all_parts = true;  // too little context: use every part (robustly) rather than none
+  double max_translation_mm = 20;    // a larger correction is rejected as a divergence
+  double max_rotation_deg = 3;
+
+  void Check() const;
+};
+
+struct PoseRefinementResult {
+  Rigid3 cam_from_world;       // refined (or the initial one when refinement was not possible)
+  bool refined = false;
+  bool used_all_parts = false; // the context alone had too few edgelets
+  int edgelets = 0;            // visible edgelets used
+  int inliers = 0;             // with a non-zero final weight
+  int iterations = 0;
+  double initial_median_px = 0;  // median |distance| to the matched edges before
+  double final_median_px = 0;    // and after
+  std::string stop_reason;
+};
+
+// edgelet_models[i] holds the edgelets of assembly part i (static + silhouette for this
+// view, in the part frame).
+PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& camera, const Rigid3& believed_cam_from_world,
+                                       const Assembly& assembly, const Raycaster& raycaster,
+                                       const std::vector<std::vector<Edgelet>>& part_edgelets,
+                                       const PoseRefinementOptions& options, const FilterOptions& filter);
+
+}  // namespace cadinspect
