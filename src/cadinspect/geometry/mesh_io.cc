@@ -116,7 +116,13 @@ std::string PlyProblem(std::string_view bytes) {
       words >> format;
     } else if (keyword == "element") {
       Element element;
-      if (!(words >> keyword >> element.count)) return "PLY element line '" + line + "' is malformed";
+      std::string rest;
+      if (!(words >> keyword >> element.count) || (words >> rest))
+        return "PLY element line '" + line + "' is malformed";
+      // Found by mesh_ply_fuzz: Assimp reads digits glued to the name ("element
+      // 111111111111vertex 3") as a count and tries to allocate for it. A name is a word.
+      if (!(std::isalpha(static_cast<unsigned char>(keyword[0])) || keyword[0] == '_'))
+        return "PLY element name '" + keyword + "' does not start with a letter";
       elements.push_back(element);
     } else if (keyword == "property") {
       if (elements.empty()) return "PLY property before any element";
@@ -137,6 +143,16 @@ std::string PlyProblem(std::string_view bytes) {
     }
   }
   if (!ended) return "PLY header has no end_header line";
+  if (format == "ascii") {
+    // Every value of an ASCII body takes at least two bytes (a digit and a separator).
+    std::uint64_t values = 0;
+    for (const Element& element : elements) {
+      if (element.count > bytes.size()) return "ASCII PLY body is shorter than its element counts";
+      values += element.count * std::max<std::size_t>(1, element.properties.size());
+    }
+    if (values > 2 * (bytes.size() - std::min(at, bytes.size())) + 2) return "ASCII PLY body is shorter than its element counts";
+    return "";
+  }
   if (format != "binary_little_endian" && format != "binary_big_endian") return "";
   const bool big_endian = format == "binary_big_endian";
   // Walks the binary body: every element instance must be there in full.

@@ -249,6 +249,13 @@ TEST(MeshIoErrors, BrokenPlyHeaderAndBody) {
   ExpectInputErrorNaming(
       [&] { ReadMeshFromMemory("ply\nformat ascii 1.0\nelement vertex 3\nend_header\v0 2 0\n", "ply", "vt.ply"); },
       "vt.ply");
+  // Found by mesh_ply_fuzz: digits glued to an element name made Assimp allocate ~90 GB.
+  ExpectInputErrorNaming(
+      [&] { ReadMeshFromMemory("ply\nformat ascii 1.0\nelement 111111111111vertex 3\nproperty float x\nend_header\n5 0\n", "ply", "glued.ply"); },
+      "glued.ply");
+  ExpectInputErrorNaming(
+      [&] { ReadMeshFromMemory("ply\nformat ascii 1.0\nelement vertex 99999999\nproperty float x\nend_header\n5 0\n", "ply", "short.ply"); },
+      "short.ply");
   // The same header with a complete body reads.
   std::string body;
   const float xyz[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
