@@ -23,6 +23,7 @@ void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o) {
   app.add_option("--crease", o->edgelets.crease_angle_deg, "dihedral angle of a CAD crease, degrees")->capture_default_str();
   app.add_option("--spacing-px", o->edgelet_spacing_px, "edgelet spacing in the image, px (0: every 'spacing' mm)")->capture_default_str();
   app.add_flag("!--no-refine", o->refine.enabled, "do not refine the believed poses on the context's edges");
+  app.add_flag("--refine-all-parts", o->refine.all_parts, "refine the pose on every part's edges, not only the context's");
   app.add_flag("!--no-silhouettes", o->silhouettes, "no silhouette edgelets");
 }
 

@@ -61,8 +61,9 @@ PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& ca
     }
     return samples;
   };
-  std::vector<Sample> samples = collect(true);
-  if (static_cast<int>(samples.size()) < options.min_edgelets && options.fall_back_to_all_parts) {
+  std::vector<Sample> samples = collect(!options.all_parts);
+  result.used_all_parts = options.all_parts;
+  if (!options.all_parts && static_cast<int>(samples.size()) < options.min_edgelets && options.fall_back_to_all_parts) {
     samples = collect(false);
     result.used_all_parts = true;
   }

@@ -28,6 +28,7 @@ struct PoseRefinementOptions {
   double min_scale_px = 0.6;         // floor of the robust scale
   int min_edgelets = 40;             // fewer matched context edgelets: fall back (see below)
   bool fall_back_to_all_parts = true;  // too little context: use every part (robustly) rather than none
+  bool all_parts = false;            // use every part's edgelets, not only the context's
   double max_translation_mm = 20;    // a larger correction is rejected as a divergence
   double max_rotation_deg = 3;
 

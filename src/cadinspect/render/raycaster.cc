@@ -125,6 +125,8 @@ Raycaster::Raycaster(const Assembly& assembly, const RaycasterOptions& options)
         geometry, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float),
         mesh.vertex_count()));
     CADINSPECT_CHECK(vertices != nullptr) << "Embree could not allocate a vertex buffer";
+    data.world_vertices = vertices;
+    data.vertex_count = mesh.vertex_count();
     const Eigen::Matrix3d& rotation = part.world_from_part.rotation();
     const Eigen::Vector3d& translation = part.world_from_part.translation();
     tbb::parallel_for(tbb::blocked_range<std::size_t>(0, mesh.vertex_count(), 4096),

@@ -127,6 +127,16 @@ class Raycaster {
   const Eigen::Matrix3f& world_from_part_rotation(int part) const {
     return parts_[part].world_from_part_rotation;
   }
+  // For the rasteriser (render/rasterizer.h): part's world-frame vertices as Embree
+  // holds them (3 floats each, the exact values rays are traced against; null for an
+  // empty part), their count, and the part mesh's triangles (empty for an empty part).
+  const float* part_world_vertices(int part) const { return parts_[part].world_vertices; }
+  std::size_t part_vertex_count(int part) const { return parts_[part].vertex_count; }
+  std::span<const Triangle> part_triangles(int part) const {
+    const PartData& data = parts_[part];
+    if (data.world_vertices == nullptr) return {};
+    return {data.mesh->triangles().data(), data.mesh->triangles().size()};
+  }
   // The visibility of each part under hidden/only (CADINSPECT_CHECK on bad indices):
   // visible[i] is 1 when part i can be hit. Returns true when every part is visible.
   bool PartVisibility(std::span<const int> hidden_parts, std::span<const int> only_parts,
@@ -140,6 +150,9 @@ class Raycaster {
   struct PartData {
     std::shared_ptr<const Mesh> mesh;  // keeps the shared index buffer alive
     const Eigen::Vector3f* face_normals = nullptr;
+    // Owned by the Embree geometry, alive with the scene.
+    const float* world_vertices = nullptr;
+    std::size_t vertex_count = 0;
     Eigen::Matrix3f world_from_part_rotation = Eigen::Matrix3f::Identity();
     Material material;
   };

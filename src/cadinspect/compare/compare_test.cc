@@ -1,0 +1,193 @@
+// Edgelet matching, context filtering and Shape Context on cases with known answers.
+#include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <numeric>
+#include <random>
+
+#include "cadinspect/compare/edgelet_matching.h"
+#include "cadinspect/compare/image_edges.h"
+#include "cadinspect/compare/shape_context.h"
+#include "cadinspect/geometry/primitives.h"
+#include "cadinspect/render/renderer.h"
+#include "cadinspect/sim/sample_models.h"
+#include "cadinspect/sim/station.h"
+
+namespace cadinspect {
+namespace {
+
+std::vector<Eigen::Vector2d> Outline(int n, double sx, double sy, const Eigen::Vector2d& offset) {
+  // An L-shaped outline sampled evenly.
+  std::vector<Eigen::Vector2d> corners = {{0, 0}, {sx, 0}, {sx, sy * 0.3}, {sx * 0.3, sy * 0.3}, {sx * 0.3, sy}, {0, sy}};
+  std::vector<Eigen::Vector2d> points;
+  for (int i = 0; i < n; ++i) {
+    const double t = 6.0 * i / n;
+    const int k = static_cast<int>(t);
+    const double f = t - k;
+    points.push_back(offset + (1 - f) * corners[k] + f * corners[(k + 1) % 6]);
+  }
+  return points;
+}
+
+TEST(ShapeContextTest, IdenticalAndTranslatedShapesAreSimilar) {
+  const auto a = Outline(80, 100, 60, {0, 0});
+  EXPECT_NEAR(CompareShapes(a, a).similarity, 1.0, 1e-12);
+  EXPECT_NEAR(CompareShapes(a, Outline(80, 100, 60, {37, -12})).similarity, 1.0, 0.01);  // bin-boundary rounding
+  // 70 % of the outline is still the same shape (counting what is missing is the
+  // matched ratio's job, not the similarity's).
+  std::vector<Eigen::Vector2d> most(a.begin(), a.begin() + 56);
+  EXPECT_GT(CompareShapes(a, most).similarity, 0.8);
+}
+
+TEST(ShapeContextTest, DifferentShapesAreNot) {
+  const auto a = Outline(80, 100, 60, {0, 0});
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(0, 100);
+  std::vector<Eigen::Vector2d> scatter;
+  for (int i = 0; i < 80; ++i) scatter.emplace_back(u(rng), u(rng));
+  EXPECT_LT(CompareShapes(a, scatter).similarity, 0.7);
+  std::vector<Eigen::Vector2d> line;
+  for (int i = 0; i < 80; ++i) line.emplace_back(i * 1.2, 0.0);
+  EXPECT_LT(CompareShapes(a, line).similarity, 0.6);
+  EXPECT_EQ(CompareShapes(a, {{0, 0}, {1, 1}}).similarity, 0.0);  // too few points
+}
+
+TEST(ShapeContextTest, IndependentOfPointOrder) {
+  auto a = Outline(60, 100, 60, {0, 0});
+  auto b = Outline(50, 90, 70, {5, 5});
+  const double s = CompareShapes(a, b).similarity;
+  std::mt19937 rng(5);
+  std::shuffle(b.begin(), b.end(), rng);
+  EXPECT_NEAR(CompareShapes(a, b).similarity, s, 1e-12);
+}
+
+TEST(AssignmentTest, EqualsBruteForceOnSmallCases) {
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int rows = 1 + trial % 5, columns = rows + trial % 3;
+    std::vector<double> cost(static_cast<std::size_t>(rows * columns));
+    for (auto& c : cost) c = u(rng);
+    const auto assignment = SolveAssignment(cost, rows, columns);
+    double solved = 0;
+    std::vector<int> used;
+    for (int r = 0; r < rows; ++r) {
+      solved += cost[static_cast<std::size_t>(r * columns + assignment[static_cast<std::size_t>(r)])];
+      used.push_back(assignment[static_cast<std::size_t>(r)]);
+    }
+    std::sort(used.begin(), used.end());
+    EXPECT_EQ(std::unique(used.begin(), used.end()), used.end()) << "columns used once";
+    std::vector<int> perm(static_cast<std::size_t>(columns));
+    std::iota(perm.begin(), perm.end(), 0);
+    double best = 1e9;
+    do {
+      double total = 0;
+      for (int r = 0; r < rows; ++r) total += cost[static_cast<std::size_t>(r * columns + perm[static_cast<std::size_t>(r)])];
+      best = std::min(best, total);
+    } while (std::next_permutation(perm.begin(), perm.end()));
+    EXPECT_NEAR(solved, best, 1e-12);
+  }
+}
+
+TEST(MatchingTest, FindsTheStepEdgeAtSubPixelAccuracyAndChecksOrientation) {
+  // A vertical step edge between x = 50 and x = 51 (the edge at x = 50.5), blurred.
+  cv::Mat image(100, 100, CV_8U, cv::Scalar(60));
+  image.colRange(51, 100).setTo(200);
+  cv::GaussianBlur(image, image, cv::Size(0, 0), 1.0);
+  const ImageEdges edges = DetectEdges(image);
+  MatchOptions options;
+  ProjectedEdgelet e;
+  e.pixel = {47.0, 40.0};
+  e.normal = {1.0, 0.0};
+  e.in_image = true;
+  EdgeMatch m = MatchAlongNormal(edges, e, options);
+  ASSERT_TRUE(m.found);
+  EXPECT_NEAR(m.offset_px, 3.5, 0.3);
+  EXPECT_NEAR(m.weight, std::exp(-0.5 * m.offset_px * m.offset_px / 9.0), 1e-12);
+  e.normal = {-1.0, 0.0};  // the other way along the same line
+  m = MatchAlongNormal(edges, e, options);
+  ASSERT_TRUE(m.found);
+  EXPECT_NEAR(m.offset_px, -3.5, 0.3);
+  // An edgelet whose search line runs along the edge (normal (0, 1)) sees no edge of
+  // its orientation.
+  e.pixel = {50.5, 40.0};
+  e.normal = {0.0, 1.0};
+  EXPECT_FALSE(MatchAlongNormal(edges, e, options).found);
+  // Beyond the search line: nothing.
+  e.pixel = {30.0, 40.0};
+  e.normal = {1.0, 0.0};
+  EXPECT_FALSE(MatchAlongNormal(edges, e, options).found);
+}
+
+TEST(FilterTest, SparseRaysGiveTheSameAnswerAsDenseContextImages) {
+  const Assembly assembly = MakeSampleAssembly({});
+  const Raycaster raycaster(assembly);
+  const Camera camera = Camera::Pinhole(640, 480, 900, 900, 319.5, 239.5);
+  OrbitOptions orbit;
+  orbit.count = 3;
+  const ViewSet views = MakeOrbitViews(assembly, camera, orbit);
+  FilterOptions filter;
+  const double half_length = 12;
+  int parasitic = 0, hidden = 0, considered = 0;
+  for (const View& view : views.views) {
+    for (int part : assembly.InspectedPartIndices()) {
+      const Part& p = assembly.parts[static_cast<std::size_t>(part)];
+      const EdgeletModel model = ComputeEdgeletModel(*p.mesh);
+      const auto projected = ProjectEdgelets(model.static_edgelets, p.world_from_part, camera, view.cam_from_world, filter);
+      const auto sparse = FilterEdgelets(raycaster, camera, view.cam_from_world, part, projected, half_length, filter);
+      RenderOptions context;
+      context.hidden_parts = {part};
+      context.shaded = false;
+      context.triangle_id = false;
+      const RenderBuffers buffers = Render(raycaster, camera, view.cam_from_world, context);
+      const auto dense = FilterEdgeletsDense(raycaster, camera, view.cam_from_world, part, projected, buffers, half_length, filter);
+      ASSERT_EQ(sparse.size(), dense.size());
+      for (std::size_t i = 0; i < sparse.size(); ++i) {
+        ASSERT_EQ(sparse[i], dense[i]) << p.name << " edgelet " << i << " in " << view.id;
+        parasitic += sparse[i] == EdgeletStatus::kParasitic;
+        hidden += sparse[i] == EdgeletStatus::kHidden;
+        considered += sparse[i] == EdgeletStatus::kConsidered;
+      }
+    }
+  }
+  // All three outcomes occur, so the comparison is not vacuous.
+  EXPECT_GT(parasitic, 50);
+  EXPECT_GT(hidden, 50);
+  EXPECT_GT(considered, 500);
+}
+
+TEST(FilterTest, AnEdgeletBehindAnotherPartIsHidden) {
+  // Two boxes, the front one covering the back one's left edge.
+  Assembly assembly;
+  Part back;
+  back.name = "back";
+  back.mesh = std::make_shared<const Mesh>(MakeCenteredBox({40, 40, 10}));
+  back.inspect = true;
+  assembly.AddPart(back);
+  Part front = back;
+  front.name = "front";
+  front.mesh = std::make_shared<const Mesh>(MakeCenteredBox({30, 60, 10}));
+  front.world_from_part = Rigid3::Translation({-20, 0, 30});
+  assembly.AddPart(front);
+  const Raycaster raycaster(assembly);
+  const Camera camera = Camera::Pinhole(400, 400, 500, 500, 199.5, 199.5);
+  const Rigid3 cam_from_world = Rigid3::LookAt({0, 0, 300}, {0, 0, 0}, {0, 1, 0});
+  const EdgeletModel model = ComputeEdgeletModel(*back.mesh);
+  FilterOptions filter;
+  const auto projected = ProjectEdgelets(model.static_edgelets, back.world_from_part, camera, cam_from_world, filter);
+  const auto status = FilterEdgelets(raycaster, camera, cam_from_world, 0, projected, 12, filter);
+  for (std::size_t i = 0; i < status.size(); ++i) {
+    const Eigen::Vector3d p = projected[i].point_in_world;
+    if (p.z() < 3) {  // (within the visibility tolerance of the top face, points are not hidden)
+      EXPECT_EQ(status[i], EdgeletStatus::kHidden) << "bottom edges are behind the box's own top";
+    } else if (p.x() < -6 && std::abs(p.y()) < 29) {
+      EXPECT_EQ(status[i], EdgeletStatus::kHidden) << "under the front box";
+    } else if (p.x() > 8 && std::abs(p.y()) < 15) {
+      EXPECT_EQ(status[i], EdgeletStatus::kConsidered) << "the right edge is free";
+    }
+  }
+}
+
+}  // namespace
+}  // namespace cadinspect
