@@ -1,8 +1,9 @@
-// The demo: the foundation's chain on the embedded sample. It builds the procedural
-// sample assembly, gives the true scene a missing, a misplaced and a wrong part,
-// simulates the station (camera images with believed poses a pixel or two off), writes
-// the dataset folder, reads it back as any recorded dataset, renders the nominal CAD at
-// the believed poses, and writes side-by-side comparison images and a summary.
+// The demo: the whole chain on the embedded sample. It builds the procedural sample
+// assembly, gives the true scene a missing, a misplaced and a wrong part, simulates the
+// station (camera images with believed poses a pixel or two off), writes the dataset
+// folder, reads it back as any recorded dataset, inspects it (assembly conformity),
+// scores the decisions against the truth, and writes the edgelet drawings, side-by-side
+// comparison images and a summary.
 #include <opencv2/imgproc.hpp>
 
 #include <filesystem>
@@ -10,7 +11,11 @@
 #include <iostream>
 
 #include "commands.h"
+#include "cadinspect/eval/metrics.h"
+#include "cadinspect/inspect/assembly/assembly_inspection.h"
+#include "cadinspect/inspect/assembly/result_json.h"
 #include "cadinspect/io/dataset.h"
+#include "cadinspect/report/overlay.h"
 #include "cadinspect/io/image_io.h"
 #include "cadinspect/render/renderer.h"
 #include "cadinspect/sim/sample_models.h"
@@ -97,9 +102,33 @@ Action RegisterDemo(CLI::App& app) {
       std::cout << std::fixed << std::setprecision(2) << "  " << view.id << ": believed pose " << error_px
                 << " px off; mean |captured - nominal render| " << mean_difference << " grey levels\n";
     }
+    // Inspect the dataset as a recorded one, and score the decisions against the truth.
+    const AssemblyInspector inspector(dataset.assembly);
+    const AssemblyInspectionResult result = inspector.InspectDataset(dataset);
+    WriteJsonFile(out / "result.json", ResultToJson(result, inspector.options()));
+    Confusion confusion;
+    std::cout << "  inspection:\n";
+    for (const ElementResult& element : result.elements) {
+      const PartState state = dataset.truth->parts.at(element.name).state;
+      confusion.Add(IsDefective(state), element.decision != Decision::kOk, element.decision == Decision::kUninspectable);
+      std::cout << std::fixed << std::setprecision(2) << "    " << std::left << std::setw(14) << element.name
+                << std::setw(14) << ToString(element.decision) << "matched " << element.matched_ratio
+                << "  similarity " << element.similarity << "  (truth: " << ToString(state) << ")\n";
+    }
+    for (std::size_t v = 0; v < dataset.views.views.size(); ++v) {
+      std::vector<const ElementView*> views;
+      for (const ElementResult& e : result.elements) views.push_back(&e.views[v]);
+      const View& view = dataset.views.views[v];
+      WriteImage(out / ("edgelets_" + view.id + ".png"), DrawEdgelets(dataset.LoadImage(view), views));
+    }
+    summary["metrics"] = confusion.ToJson();
+    std::cout << std::setprecision(3) << "  metrics: TP " << confusion.tp << " FP " << confusion.fp << " TN "
+              << confusion.tn << " FN " << confusion.fn << "; F-score " << confusion.FScore() << ", specificity "
+              << confusion.Specificity() << "\n";
     WriteJsonFile(out / "summary.json", summary);
-    std::cout << "wrote " << dataset_folder.string() << " (dataset), compare_*.png (captured | nominal "
-              << "render | difference), summary.json\n";
+    std::cout << "wrote " << dataset_folder.string() << " (dataset), result.json, edgelets_*.png (matched green, "
+              << "unmatched red, not considered grey), compare_*.png (captured | nominal render | difference), "
+              << "summary.json\n";
     return 0;
   };
 }

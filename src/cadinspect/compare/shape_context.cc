@@ -11,12 +11,13 @@
 namespace cadinspect {
 namespace {
 
-std::vector<Eigen::Vector2d> Subsample(const std::vector<Eigen::Vector2d>& points, int max_points) {
-  if (static_cast<int>(points.size()) <= max_points) return points;
+// Keeps every `stride`-th point (both sets get the same stride, so that their sizes
+// keep their ratio: the similarity counts unpartnered points).
+std::vector<Eigen::Vector2d> Subsample(const std::vector<Eigen::Vector2d>& points, std::size_t stride) {
+  if (stride <= 1) return points;
   std::vector<Eigen::Vector2d> out;
-  out.reserve(static_cast<std::size_t>(max_points));
-  for (int i = 0; i < max_points; ++i)
-    out.push_back(points[static_cast<std::size_t>(i) * points.size() / static_cast<std::size_t>(max_points)]);
+  out.reserve(points.size() / stride + 1);
+  for (std::size_t i = 0; i < points.size(); i += stride) out.push_back(points[i]);
   return out;
 }
 
@@ -124,8 +125,11 @@ ShapeComparison CompareShapes(const std::vector<Eigen::Vector2d>& a_in, const st
                               const ShapeContextOptions& options) {
   options.Check();
   ShapeComparison result;
-  const auto a = Subsample(a_in, options.max_points);
-  const auto b = Subsample(b_in, options.max_points);
+  const std::size_t larger = std::max(a_in.size(), b_in.size());
+  const std::size_t max_points = static_cast<std::size_t>(options.max_points);
+  const std::size_t stride = (larger + max_points - 1) / max_points;
+  const auto a = Subsample(a_in, stride);
+  const auto b = Subsample(b_in, stride);
   result.points_a = static_cast<int>(a.size());
   result.points_b = static_cast<int>(b.size());
   if (a.size() < 3 || b.size() < 3) return result;

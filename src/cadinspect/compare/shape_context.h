@@ -9,7 +9,9 @@
 // into the larger.
 //
 // Similarity = 1 - mean chi-square cost of the assigned pairs, on a 0..1 scale: 1 for
-// identical sets, about 0.5 or less for unrelated ones.
+// identical sets, about 0.5 or less for unrelated ones. A subset of a shape stays
+// similar to it (each point's histogram describes the whole set around it): counting
+// what was not found is the matched ratio's job.
 #pragma once
 
 #include <Eigen/Core>
@@ -23,7 +25,7 @@ struct ShapeContextOptions {
   int angular_bins = 12;       // sectors
   double inner_radius = 0.125; // of the mean pairwise distance
   double outer_radius = 2.0;
-  int max_points = 120;        // larger sets are subsampled evenly (deterministic)
+  int max_points = 120;        // the larger set is subsampled to about this many, the other with the same stride
 
   void Check() const;
 };
