@@ -8,8 +8,8 @@ cv::Mat DrawEdgelets(const cv::Mat& grey, const std::vector<const ElementView*>&
   cv::Mat colour;
   cv::cvtColor(grey, colour, cv::COLOR_GRAY2BGR);
   const cv::Scalar colours[3] = {cv::Scalar(150, 150, 150), cv::Scalar(40, 40, 230), cv::Scalar(60, 200, 60)};
-  // Grey first, then red, then green on top.
-  for (int state = 0; state < 3; ++state) {
+  // Grey first, then green, then red on top: what failed stays visible.
+  for (int state : {0, 2, 1}) {
     for (const ElementView* view : views) {
       for (std::size_t i = 0; i < view->pixels.size(); ++i) {
         if (view->states[i] != state) continue;

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <map>
 
+#include "cadinspect/render/renderer.h"
 #include "cadinspect/util/error.h"
 
 namespace cadinspect {
@@ -70,7 +71,8 @@ std::vector<Edgelet> AssemblyInspector::ViewEdgelets(int part_index, const Camer
 }
 
 ElementView AssemblyInspector::InspectElement(int part_index, const std::string& view_id, const ImageEdges& edges,
-                                              const Camera& camera, const Rigid3& cam_from_world) const {
+                                              const ImageEdges* expected, const Camera& camera,
+                                              const Rigid3& cam_from_world) const {
   const Part& part = assembly_.parts[static_cast<std::size_t>(part_index)];
   ElementView view;
   view.view = view_id;
@@ -78,6 +80,8 @@ ElementView AssemblyInspector::InspectElement(int part_index, const std::string&
   const auto projected = ProjectEdgelets(edgelets, part.world_from_part, camera, cam_from_world, options_.filter);
   const auto status = FilterEdgelets(*raycaster_, camera, cam_from_world, part_index, projected,
                                      options_.match.search_half_length_px, options_.filter);
+  MatchOptions expected_match = options_.match;
+  expected_match.search_half_length_px = options_.expected_contrast_search_px;
   std::vector<Eigen::Vector2d> model_shape, image_shape;
   for (std::size_t i = 0; i < projected.size(); ++i) {
     if (!projected[i].in_image) continue;
@@ -87,6 +91,10 @@ ElementView AssemblyInspector::InspectElement(int part_index, const std::string&
       case EdgeletStatus::kHidden: ++view.hidden; break;
       case EdgeletStatus::kParasitic: ++view.parasitic; break;
       case EdgeletStatus::kConsidered: {
+        if (expected != nullptr && !MatchAlongNormal(*expected, projected[i], expected_match).found) {
+          ++view.low_contrast;  // the CAD rendered here shows no edge: nothing to expect
+          break;
+        }
         ++view.considered;
         model_shape.push_back(projected[i].pixel);
         const EdgeMatch match = MatchAlongNormal(edges, projected[i], options_.match);
@@ -126,10 +134,22 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
                     [&](std::size_t p) { part_edgelets[p] = ViewEdgelets(static_cast<int>(p), camera, believed); });
   const PoseRefinementResult refinement =
       RefinePoseOnEdges(edges, camera, believed, assembly_, *raycaster_, part_edgelets, options_.refine, options_.filter);
+  // What the CAD should show: the nominal assembly rendered at the refined pose, and its
+  // edges. An edgelet with no edge there (a crease between faces of one shade) cannot be
+  // expected in the image either.
+  std::unique_ptr<ImageEdges> expected;
+  if (options_.expected_contrast) {
+    RenderOptions render;
+    render.depth = render.part_id = render.triangle_id = render.normal = false;
+    const RenderBuffers buffers = Render(*raycaster_, camera, refinement.cam_from_world, render);
+    cv::Mat grey;
+    buffers.shaded.convertTo(grey, CV_8U, 255.0);
+    expected = std::make_unique<ImageEdges>(DetectEdges(grey, options_.canny));
+  }
   const std::vector<int> elements = assembly_.InspectedPartIndices();
   std::vector<ElementView> out(elements.size());
   tbb::parallel_for(std::size_t{0}, elements.size(), [&](std::size_t e) {
-    out[e] = InspectElement(elements[e], view_id, edges, camera, refinement.cam_from_world);
+    out[e] = InspectElement(elements[e], view_id, edges, expected.get(), camera, refinement.cam_from_world);
   });
   if (view) {
     view->id = view_id;

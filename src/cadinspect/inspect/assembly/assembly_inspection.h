@@ -53,6 +53,8 @@ struct AssemblyInspectionOptions {
   double matched_th = 0.4;            // weighted matched ratio needed for ok
   double similarity_th = 0.7;         // Shape Context similarity (0..1) needed for ok
   int min_considered = 20;            // fewer considered edgelets in a view: uninspectable there
+  bool expected_contrast = false;     // consider only edgelets that show an edge in the CAD rendered at the pose
+  double expected_contrast_search_px = 2.0;  // how near that rendered edge must be
 
   void Check() const;
 };
@@ -64,6 +66,7 @@ struct ElementView {
   int edgelets = 0;     // projected inside the image
   int hidden = 0;
   int parasitic = 0;
+  int low_contrast = 0;  // visible, not parasitic, but no edge in the rendered CAD
   int considered = 0;
   int matched = 0;
   double weight_sum = 0;     // sum of match weights
@@ -119,7 +122,8 @@ class AssemblyInspector {
   std::vector<Edgelet> ViewEdgelets(int part, const Camera& camera, const Rigid3& cam_from_world) const;
 
  private:
-  ElementView InspectElement(int part, const std::string& view_id, const ImageEdges& edges, const Camera& camera,
+  ElementView InspectElement(int part, const std::string& view_id, const ImageEdges& edges,
+                             const ImageEdges* expected, const Camera& camera,
                              const Rigid3& cam_from_world) const;
 
   Assembly assembly_;

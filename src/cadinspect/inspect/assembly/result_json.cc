@@ -18,6 +18,7 @@ Json ResultToJson(const AssemblyInspectionResult& result, const AssemblyInspecti
                           {"edgelets", view.edgelets},
                           {"hidden", view.hidden},
                           {"parasitic", view.parasitic},
+                          {"low_contrast", view.low_contrast},
                           {"considered", view.considered},
                           {"matched", view.matched},
                           {"matched_ratio", Round(view.matched_ratio)},
