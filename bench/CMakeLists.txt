@@ -4,3 +4,7 @@
 # the mesh for bench/open3d_raycast.py (run both with bench/run_render_bench.sh).
 add_executable(render_bench render_bench.cc)
 target_link_libraries(render_bench PRIVATE cadinspect_render)
+
+# Assembly inspection per view: 1920x1080, 10 elements (docs/BENCHMARKS.md).
+add_executable(inspect_bench inspect_bench.cc)
+target_link_libraries(inspect_bench PRIVATE cadinspect_inspect_assembly cadinspect_sim)

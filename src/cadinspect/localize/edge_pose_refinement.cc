@@ -1,6 +1,7 @@
 #include "cadinspect/localize/edge_pose_refinement.h"
 
 #include <Eigen/Cholesky>
+#include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
@@ -67,6 +68,13 @@ PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& ca
     samples = collect(false);
     result.used_all_parts = true;
   }
+  if (static_cast<int>(samples.size()) > options.max_edgelets) {
+    std::vector<Sample> thinned;
+    thinned.reserve(static_cast<std::size_t>(options.max_edgelets));
+    for (int i = 0; i < options.max_edgelets; ++i)
+      thinned.push_back(samples[static_cast<std::size_t>(i) * samples.size() / static_cast<std::size_t>(options.max_edgelets)]);
+    samples = std::move(thinned);
+  }
   result.edgelets = static_cast<int>(samples.size());
   if (static_cast<int>(samples.size()) < options.min_edgelets) {
     result.stop_reason = "too few visible edgelets";
@@ -82,22 +90,33 @@ PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& ca
     match.search_half_length_px = iteration < 3 ? options.search_half_length_px : options.final_search_half_length_px;
     residuals.clear();
     rows.clear();
-    for (const Sample& s : samples) {
+    // Matches in parallel into per-sample slots, gathered in sample order (deterministic).
+    std::vector<std::uint8_t> found(samples.size(), 0);
+    std::vector<double> slot_residual(samples.size());
+    std::vector<Eigen::Matrix<double, 1, 6>> slot_row(samples.size());
+    tbb::parallel_for(std::size_t{0}, samples.size(), [&](std::size_t k) {
+      const Sample& s = samples[k];
       ProjectedEdgelet e;
       const Eigen::Vector3d p_cam = pose * s.point_in_world;
       Eigen::Vector2d a, b;
       const double step = 0.05;
       if (!camera.Project(p_cam, &e.pixel) || !camera.Project(pose * (s.point_in_world - step * s.direction_in_world), &a) ||
           !camera.Project(pose * (s.point_in_world + step * s.direction_in_world), &b))
-        continue;
-      if (!camera.IsInside(e.pixel, 1.0) || (b - a).norm() < 1e-9) continue;
+        return;
+      if (!camera.IsInside(e.pixel, 1.0) || (b - a).norm() < 1e-9) return;
       const Eigen::Vector2d u = (b - a).normalized();
       e.normal = Eigen::Vector2d(-u.y(), u.x());
       const EdgeMatch m = MatchAlongNormal(edges, e, match);
-      if (!m.found) continue;
+      if (!m.found) return;
       // residual = n . (projection - edge) = -offset; d residual / d twist = n^T J.
-      residuals.push_back(-m.offset_px);
-      rows.push_back(e.normal.transpose() * camera.ProjectPoseJacobian(p_cam));
+      slot_residual[k] = -m.offset_px;
+      slot_row[k] = e.normal.transpose() * camera.ProjectPoseJacobian(p_cam);
+      found[k] = 1;
+    });
+    for (std::size_t k = 0; k < samples.size(); ++k) {
+      if (!found[k]) continue;
+      residuals.push_back(slot_residual[k]);
+      rows.push_back(slot_row[k]);
     }
     if (static_cast<int>(residuals.size()) < options.min_edgelets) {
       result.stop_reason = "too few matched edgelets";
@@ -137,7 +156,7 @@ PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& ca
     }
     pose = Rigid3::Exp(delta) * pose;
     result.iterations = iteration + 1;
-    if (delta.head<3>().norm() < 1e-4 && delta.tail<3>().norm() < 1e-7) {
+    if (delta.head<3>().norm() < 1e-3 && delta.tail<3>().norm() < 1e-6) {
       result.stop_reason = "converged";
       break;
     }

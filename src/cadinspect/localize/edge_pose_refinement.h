@@ -27,6 +27,7 @@ struct PoseRefinementOptions {
   double max_orientation_deg = 25;   // gradient vs search line
   double min_scale_px = 0.6;         // floor of the robust scale
   int min_edgelets = 40;             // fewer matched context edgelets: fall back (see below)
+  int max_edgelets = 2000;           // more visible edgelets are thinned evenly to this many (speed)
   bool fall_back_to_all_parts = true;  // too little context: use every part (robustly) rather than none
   bool all_parts = false;            // use every part's edgelets, not only the context's
   double max_translation_mm = 20;    // a larger correction is rejected as a divergence

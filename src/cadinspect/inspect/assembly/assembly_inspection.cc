@@ -71,12 +71,11 @@ std::vector<Edgelet> AssemblyInspector::ViewEdgelets(int part_index, const Camer
 }
 
 ElementView AssemblyInspector::InspectElement(int part_index, const std::string& view_id, const ImageEdges& edges,
-                                              const ImageEdges* expected, const Camera& camera,
-                                              const Rigid3& cam_from_world) const {
+                                              const ImageEdges* expected, const std::vector<Edgelet>& edgelets,
+                                              const Camera& camera, const Rigid3& cam_from_world) const {
   const Part& part = assembly_.parts[static_cast<std::size_t>(part_index)];
   ElementView view;
   view.view = view_id;
-  const std::vector<Edgelet> edgelets = ViewEdgelets(part_index, camera, cam_from_world);
   const auto projected = ProjectEdgelets(edgelets, part.world_from_part, camera, cam_from_world, options_.filter);
   const auto status = FilterEdgelets(*raycaster_, camera, cam_from_world, part_index, projected,
                                      options_.match.search_half_length_px, options_.filter);
@@ -149,7 +148,10 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
   const std::vector<int> elements = assembly_.InspectedPartIndices();
   std::vector<ElementView> out(elements.size());
   tbb::parallel_for(std::size_t{0}, elements.size(), [&](std::size_t e) {
-    out[e] = InspectElement(elements[e], view_id, edges, expected.get(), camera, refinement.cam_from_world);
+    // The edgelets chosen at the believed pose (silhouettes move by far less than their
+    // spacing between the believed and the refined pose).
+    out[e] = InspectElement(elements[e], view_id, edges, expected.get(), part_edgelets[static_cast<std::size_t>(elements[e])],
+                            camera, refinement.cam_from_world);
   });
   if (view) {
     view->id = view_id;

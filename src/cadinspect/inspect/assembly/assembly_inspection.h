@@ -123,7 +123,7 @@ class AssemblyInspector {
 
  private:
   ElementView InspectElement(int part, const std::string& view_id, const ImageEdges& edges,
-                             const ImageEdges* expected, const Camera& camera,
+                             const ImageEdges* expected, const std::vector<Edgelet>& edgelets, const Camera& camera,
                              const Rigid3& cam_from_world) const;
 
   Assembly assembly_;

@@ -1,0 +1,79 @@
+// Assembly inspection time per view (issue 3's target: <= 33 ms on 2 cores for a
+// 1920x1080 image with 10 elements, image decoding excluded). The view is simulated
+// once (sample assembly with 10 elements, believed pose 1.5 px off); the benchmark times
+// AssemblyInspector::InspectView (Canny, pose refinement, edgelets, filtering, matching,
+// Shape Context) and reports the median of N runs after warm-up, with the pose
+// refinement on and off.
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <vector>
+
+#include "cadinspect/inspect/assembly/assembly_inspection.h"
+#include "cadinspect/sim/sample_models.h"
+#include "cadinspect/sim/station.h"
+#include "cadinspect/util/parallel.h"
+
+using namespace cadinspect;
+
+namespace {
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+double TimeViews(const AssemblyInspector& inspector, const SimulatedViews& sim, int runs, int warmup) {
+  const View& view = sim.views.views[0];
+  std::vector<double> times;
+  for (int i = 0; i < warmup + runs; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    const auto result = inspector.InspectView(view.id, sim.images[0], sim.views.CameraOf(view), view.cam_from_world, nullptr);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (result.empty()) std::abort();
+    if (i >= warmup) times.push_back(seconds);
+  }
+  return Median(times);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int runs = 15, warmup = 3, threads = 0;
+  for (int i = 1; i < argc; ++i) {
+    if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::atoi(argv[++i]);
+    else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
+    else {
+      std::fprintf(stderr, "usage: inspect_bench [--runs N] [--threads N]\n");
+      return 2;
+    }
+  }
+  ThreadLimit limit(threads);
+  SampleAssemblyOptions sample;
+  sample.elements = 10;
+  sample.cover = true;
+  const Assembly nominal = MakeSampleAssembly(sample);
+  const TrueScene scene = MakeTrueScene(nominal, {});
+  OrbitOptions orbit;
+  orbit.count = 1;
+  const Camera camera = Camera::Pinhole(1920, 1080, 2400, 2400, 959.5, 539.5);
+  const ViewSet planned = MakeOrbitViews(nominal, camera, orbit);
+  StationOptions station;
+  station.tracking_error_px = 1.5;
+  const SimulatedViews sim = SimulateViews(nominal, scene, planned, station);
+
+  AssemblyInspectionOptions with_refinement;
+  const AssemblyInspector refined(nominal, with_refinement);
+  AssemblyInspectionOptions without_refinement;
+  without_refinement.refine.enabled = false;
+  const AssemblyInspector plain(nominal, without_refinement);
+  const double t_refined = TimeViews(refined, sim, runs, warmup);
+  const double t_plain = TimeViews(plain, sim, runs, warmup);
+  std::printf("image=1920x1080 elements=%zu parts=%zu triangles=%zu\n", nominal.InspectedPartIndices().size(),
+              nominal.parts.size(), nominal.TriangleCount());
+  std::printf("inspect_view_median_s=%.4f\n", t_refined);
+  std::printf("inspect_view_no_refine_median_s=%.4f\n", t_plain);
+  return 0;
+}
