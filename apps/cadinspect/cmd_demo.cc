@@ -1,6 +1,6 @@
 // The demo: the whole chain on the embedded sample. It builds the procedural sample
 // assembly, gives the true scene a missing, a misplaced and a wrong part, simulates the
-// station (camera images with believed poses a pixel or two off), writes the dataset
+// station (a camera on a robot arm that misses its commanded poses by 1-2 cm), writes the dataset
 // folder, reads it back as any recorded dataset, inspects it (assembly conformity),
 // scores the decisions against the truth, and writes the edgelet drawings, side-by-side
 // comparison images and a summary.
@@ -53,6 +53,9 @@ Action RegisterDemo(CLI::App& app) {
     const ViewSet planned = MakeOrbitViews(nominal, DefaultInspectionCamera(), orbit);
     StationOptions station;
     station.seed = o->seed;
+    // The camera rides on the simulated robot: the images are taken where the arm really
+    // went (9-22 mm from the commanded pose), the believed pose is the commanded one.
+    station.pose_source = PoseSource::kRobot;
     station.camera.blur_sigma_px = 0.6;
     station.camera.vignetting = 0.15;
     const SimulatedViews simulated = SimulateViews(nominal, scene, planned, station);
@@ -99,13 +102,23 @@ Action RegisterDemo(CLI::App& app) {
                                   {"assembly_pixels", cv::countNonZero(nominal_render.part_id >= 0)},
                                   {"mean_abs_difference", mean_difference},
                                   {"believed_pose_error_px", error_px}});
-      std::cout << std::fixed << std::setprecision(2) << "  " << view.id << ": believed pose " << error_px
-                << " px off; mean |captured - nominal render| " << mean_difference << " grey levels\n";
+      std::cout << std::fixed << std::setprecision(2) << "  " << view.id << ": commanded pose " << error_px
+                << " px off the real one; mean |captured - nominal render| " << mean_difference << " grey levels\n";
     }
     // Inspect the dataset as a recorded one, and score the decisions against the truth.
-    const AssemblyInspector inspector(dataset.assembly);
+    // The believed poses are a robot's commands, some tens of pixels off: refine coarse
+    // to fine, and allow corrections of the size of the arm's error.
+    AssemblyInspectionOptions inspection;
+    inspection.refine.pyramid_levels = 4;
+    inspection.refine.max_translation_mm = 40;
+    inspection.refine.max_rotation_deg = 5;
+    const AssemblyInspector inspector(dataset.assembly, inspection);
     const AssemblyInspectionResult result = inspector.InspectDataset(dataset);
     WriteJsonFile(out / "result.json", ResultToJson(result, inspector.options()));
+    for (const ViewInspection& view : result.views)
+      std::cout << std::fixed << std::setprecision(2) << "  " << view.id << ": pose refined on the context's edges: median "
+                << view.refinement.initial_median_px << " -> " << view.refinement.final_median_px << " px ("
+                << (view.refinement.refined ? "accepted" : "rejected: " + view.refinement.stop_reason) << ")\n";
     Confusion confusion;
     std::cout << "  inspection:\n";
     for (const ElementResult& element : result.elements) {

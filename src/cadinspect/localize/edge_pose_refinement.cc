@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+
+#include "cadinspect/util/check.h"
 #include <numbers>
 
 #include "cadinspect/util/error.h"
@@ -27,6 +29,8 @@ struct Sample {
 }  // namespace
 
 void PoseRefinementOptions::Check() const {
+  if (pyramid_levels < 1 || pyramid_levels > 6) throw InputError("<options>", "refine_pyramid_levels", "expected 1..6");
+  if (coarse_iterations < 0) throw InputError("<options>", "refine_coarse_iterations", "expected >= 0");
   if (max_iterations < 1 || max_iterations > 200) throw InputError("<options>", "refine_iterations", "expected 1..200");
   if (!(search_half_length_px >= 1 && final_search_half_length_px >= 1))
     throw InputError("<options>", "refine_search_half_length_px", "expected >= 1 px");
@@ -34,11 +38,13 @@ void PoseRefinementOptions::Check() const {
   if (min_edgelets < 6) throw InputError("<options>", "refine_min_edgelets", "expected >= 6");
 }
 
-PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& camera, const Rigid3& believed,
+PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyramid, const Camera& camera,
+                                       const Rigid3& believed,
                                        const Assembly& assembly, const Raycaster& raycaster,
                                        const std::vector<std::vector<Edgelet>>& part_edgelets,
                                        const PoseRefinementOptions& options, const FilterOptions& filter) {
   options.Check();
+  CADINSPECT_CHECK(!pyramid.empty() && pyramid[0] != nullptr) << "an edge pyramid of at least one level";
   PoseRefinementResult result;
   result.cam_from_world = believed;
   if (!options.enabled) {
@@ -82,12 +88,15 @@ PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& ca
   }
 
   Rigid3 pose = believed;
-  MatchOptions match;
-  match.max_orientation_deg = options.max_orientation_deg;
   std::vector<double> residuals;
   std::vector<Eigen::Matrix<double, 1, 6>> rows;
-  for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
-    match.search_half_length_px = iteration < 3 ? options.search_half_length_px : options.final_search_half_length_px;
+  // One Gauss-Newton run on one pyramid level; returns false when it had to stop.
+  auto run_level = [&](const ImageEdges& edges, const Camera& camera, int iterations, bool finest) {
+  MatchOptions match;
+  match.max_orientation_deg = options.max_orientation_deg;
+  for (int iteration = 0; iteration < iterations; ++iteration) {
+    match.search_half_length_px =
+        (!finest || iteration < 3) ? options.search_half_length_px : options.final_search_half_length_px;
     residuals.clear();
     rows.clear();
     // Matches in parallel into per-sample slots, gathered in sample order (deterministic).
@@ -120,13 +129,15 @@ PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& ca
     }
     if (static_cast<int>(residuals.size()) < options.min_edgelets) {
       result.stop_reason = "too few matched edgelets";
-      break;
+      return false;
     }
     std::vector<double> absolute(residuals.size());
     for (std::size_t i = 0; i < residuals.size(); ++i) absolute[i] = std::abs(residuals[i]);
     const double median = Median(absolute);
-    if (iteration == 0) result.initial_median_px = median;
-    result.final_median_px = median;
+    if (finest) {
+      if (iteration == 0) result.initial_median_px = median;
+      result.final_median_px = median;
+    }
     const double scale = std::max(options.min_scale_px, 1.4826 * median);
     const double c = 4.685 * scale;
     Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
@@ -144,7 +155,7 @@ PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& ca
     result.inliers = inliers;
     if (inliers < options.min_edgelets) {
       result.stop_reason = "too few inliers";
-      break;
+      return false;
     }
     // Levenberg-style damping keeps poorly constrained directions still.
     const double damping = 1e-6 * h.trace() / 6.0 + 1e-12;
@@ -152,15 +163,26 @@ PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& ca
     const Eigen::Matrix<double, 6, 1> delta = -h.ldlt().solve(g);
     if (!delta.allFinite()) {
       result.stop_reason = "singular system";
-      break;
+      return false;
     }
     pose = Rigid3::Exp(delta) * pose;
-    result.iterations = iteration + 1;
+    ++result.iterations;
     if (delta.head<3>().norm() < 1e-3 && delta.tail<3>().norm() < 1e-6) {
       result.stop_reason = "converged";
       break;
     }
-    if (iteration + 1 == options.max_iterations) result.stop_reason = "iteration limit";
+    if (iteration + 1 == iterations) result.stop_reason = "iteration limit";
+  }
+  return true;
+  };
+  // Coarse to fine: a coarse level sees a pose error of many pixels as a few.
+  const int levels = static_cast<int>(pyramid.size());
+  for (int level = levels - 1; level >= 0; --level) {
+    const Camera level_camera = level == 0 ? camera : camera.Scaled(std::pow(0.5, level));
+    if (!run_level(*pyramid[static_cast<std::size_t>(level)], level_camera,
+                   level == 0 ? options.max_iterations : options.coarse_iterations, level == 0) &&
+        level == 0)
+      break;
   }
   // Reject a divergence: the correction must stay within what a tracker's error can be.
   const Rigid3 correction = pose * believed.Inverse();

@@ -21,7 +21,9 @@ namespace cadinspect {
 
 struct PoseRefinementOptions {
   bool enabled = true;               // refine the believed pose before inspecting
-  int max_iterations = 12;           // Gauss-Newton iterations
+  int max_iterations = 12;           // Gauss-Newton iterations at full resolution
+  int pyramid_levels = 1;            // levels of the edge pyramid (1: full resolution only; 3-4 for a robot's cm errors)
+  int coarse_iterations = 6;         // iterations on each coarser level
   double search_half_length_px = 12; // search line half length (the believed pose may be a few px off)
   double final_search_half_length_px = 5;  // after the first iterations the search narrows to this
   double max_orientation_deg = 25;   // gradient vs search line
@@ -48,9 +50,11 @@ struct PoseRefinementResult {
   std::string stop_reason;
 };
 
-// edgelet_models[i] holds the edgelets of assembly part i (static + silhouette for this
-// view, in the part frame).
-PoseRefinementResult RefinePoseOnEdges(const ImageEdges& edges, const Camera& camera, const Rigid3& believed_cam_from_world,
+// part_edgelets[i] holds the edgelets of assembly part i (static + silhouette for this
+// view, in the part frame). pyramid[l] are the image's edges at scale 0.5^l (level 0 the
+// full image); the refinement runs from the coarsest level to the finest.
+PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyramid, const Camera& camera,
+                                       const Rigid3& believed_cam_from_world,
                                        const Assembly& assembly, const Raycaster& raycaster,
                                        const std::vector<std::vector<Edgelet>>& part_edgelets,
                                        const PoseRefinementOptions& options, const FilterOptions& filter);

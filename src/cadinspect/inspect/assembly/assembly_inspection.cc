@@ -1,5 +1,6 @@
 #include "cadinspect/inspect/assembly/assembly_inspection.h"
 
+#include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
 
 #include <chrono>
@@ -131,8 +132,21 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
   std::vector<std::vector<Edgelet>> part_edgelets(assembly_.parts.size());
   tbb::parallel_for(std::size_t{0}, assembly_.parts.size(),
                     [&](std::size_t p) { part_edgelets[p] = ViewEdgelets(static_cast<int>(p), camera, believed); });
+  // Edge pyramid for coarse-to-fine pose refinement.
+  std::vector<ImageEdges> coarse;
+  std::vector<const ImageEdges*> pyramid = {&edges};
+  if (options_.refine.enabled) {
+    cv::Mat level = grey;
+    for (int l = 1; l < options_.refine.pyramid_levels; ++l) {
+      cv::Mat smaller;
+      cv::pyrDown(level, smaller);
+      level = smaller;
+      coarse.push_back(DetectEdges(level, options_.canny));
+    }
+    for (const auto& e : coarse) pyramid.push_back(&e);
+  }
   const PoseRefinementResult refinement =
-      RefinePoseOnEdges(edges, camera, believed, assembly_, *raycaster_, part_edgelets, options_.refine, options_.filter);
+      RefinePoseOnEdges(pyramid, camera, believed, assembly_, *raycaster_, part_edgelets, options_.refine, options_.filter);
   // What the CAD should show: the nominal assembly rendered at the refined pose, and its
   // edges. An edgelet with no edge there (a crease between faces of one shade) cannot be
   // expected in the image either.
