@@ -24,31 +24,18 @@ std::string ToString(CameraModel model) {
 
 Camera Camera::Pinhole(int width, int height, double fx, double fy, double cx, double cy,
                        const Distortion& distortion) {
-  CheckIntrinsics(width, height, fx, fy, cx, cy);
   for (double d : distortion) CADINSPECT_CHECK(std::isfinite(d)) << "distortion must be finite";
-  Camera camera;
-  camera.model_ = CameraModel::kPinhole;
-  camera.width_ = width;
-  camera.height_ = height;
-  camera.fx_ = fx;
-  camera.fy_ = fy;
-  camera.cx_ = cx;
-  camera.cy_ = cy;
-  camera.distortion_ = distortion;
-  return camera;
+  return Camera(CameraModel::kPinhole, width, height, fx, fy, cx, cy, distortion);
 }
 
 Camera Camera::Telecentric(int width, int height, double fx, double fy, double cx, double cy) {
+  return Camera(CameraModel::kTelecentric, width, height, fx, fy, cx, cy, {});
+}
+
+Camera::Camera(CameraModel model, int width, int height, double fx, double fy, double cx, double cy,
+               const Distortion& distortion)
+    : model_(model), width_(width), height_(height), fx_(fx), fy_(fy), cx_(cx), cy_(cy), distortion_(distortion) {
   CheckIntrinsics(width, height, fx, fy, cx, cy);
-  Camera camera;
-  camera.model_ = CameraModel::kTelecentric;
-  camera.width_ = width;
-  camera.height_ = height;
-  camera.fx_ = fx;
-  camera.fy_ = fy;
-  camera.cx_ = cx;
-  camera.cy_ = cy;
-  return camera;
 }
 
 bool Camera::HasDistortion() const {

@@ -70,6 +70,9 @@ class Camera {
   bool operator==(const Camera& other) const = default;
 
  private:
+  Camera(CameraModel model, int width, int height, double fx, double fy, double cx, double cy,
+         const Distortion& distortion);
+
   CameraModel model_ = CameraModel::kPinhole;
   int width_ = 0;
   int height_ = 0;

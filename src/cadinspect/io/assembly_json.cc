@@ -15,10 +15,7 @@ namespace cadinspect {
 namespace fs = std::filesystem;
 
 AssemblyFile ParseAssemblyFile(const JsonNode& root) {
-  if (!root.IsObject()) root.Fail("expected a JSON object");
-  const std::string format = root["format"].AsString();
-  if (format != kAssemblyFormat)
-    root["format"].Fail(std::string("expected \"") + kAssemblyFormat + "\", got \"" + format + "\"");
+  root.ExpectFormat(kAssemblyFormat);
   AssemblyFile file;
   file.name = root.GetString("name", "");
   file.units = root.GetString("units", "mm");

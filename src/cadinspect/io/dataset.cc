@@ -67,14 +67,8 @@ void WriteDataset(const fs::path& folder, const Assembly& assembly, const ViewSe
                   const std::vector<cv::Mat>& images, const std::optional<Truth>& truth,
                   bool overwrite) {
   CADINSPECT_CHECK_EQ(images.size(), views.views.size());
+  CheckOutputFolder(folder, overwrite);
   std::error_code ec;
-  if (fs::exists(folder, ec)) {
-    if (!fs::is_directory(folder, ec))
-      throw InputError(folder.string(), "", "exists and is not a folder");
-    if (!fs::is_empty(folder, ec) && !overwrite)
-      throw InputError(folder.string(), "",
-                       "folder exists and is not empty; pass --overwrite to replace it");
-  }
   const fs::path absolute = fs::absolute(folder).lexically_normal();
   const fs::path parent = absolute.parent_path();
   fs::create_directories(parent, ec);

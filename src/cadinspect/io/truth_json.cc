@@ -23,10 +23,7 @@ std::optional<PartState> PartStateFromString(const std::string& text) {
 }
 
 Truth ParseTruth(const JsonNode& root) {
-  if (!root.IsObject()) root.Fail("expected a JSON object");
-  const std::string format = root["format"].AsString();
-  if (format != kTruthFormat)
-    root["format"].Fail(std::string("expected \"") + kTruthFormat + "\", got \"" + format + "\"");
+  root.ExpectFormat(kTruthFormat);
   Truth truth;
   const JsonNode parts = root["parts"];
   if (!parts.IsObject()) parts.Fail("expected an object of parts");

@@ -52,10 +52,7 @@ Camera ParseCamera(const JsonNode& node) {
 }
 
 ViewSet ParseViews(const JsonNode& root) {
-  if (!root.IsObject()) root.Fail("expected a JSON object");
-  const std::string format = root["format"].AsString();
-  if (format != kViewsFormat)
-    root["format"].Fail(std::string("expected \"") + kViewsFormat + "\", got \"" + format + "\"");
+  root.ExpectFormat(kViewsFormat);
   ViewSet set;
   const JsonNode cameras = root["cameras"];
   if (!cameras.IsObject()) cameras.Fail("expected an object of cameras");

@@ -59,15 +59,17 @@ fs::path ResolveInside(const fs::path& root, const std::string& relative,
   return root / given.lexically_normal();
 }
 
-void PrepareOutputFolder(const fs::path& folder, bool overwrite) {
+void CheckOutputFolder(const fs::path& folder, bool overwrite) {
   std::error_code ec;
-  if (fs::exists(folder, ec)) {
-    if (!fs::is_directory(folder, ec))
-      throw InputError(folder.string(), "", "exists and is not a folder");
-    if (!fs::is_empty(folder, ec) && !overwrite)
-      throw InputError(folder.string(), "",
-                       "folder exists and is not empty; pass --overwrite to replace its files");
-  }
+  if (!fs::exists(folder, ec)) return;
+  if (!fs::is_directory(folder, ec)) throw InputError(folder.string(), "", "exists and is not a folder");
+  if (!fs::is_empty(folder, ec) && !overwrite)
+    throw InputError(folder.string(), "", "folder exists and is not empty; pass --overwrite to replace its files");
+}
+
+void PrepareOutputFolder(const fs::path& folder, bool overwrite) {
+  CheckOutputFolder(folder, overwrite);
+  std::error_code ec;
   fs::create_directories(folder, ec);
   if (ec) throw RuntimeError(folder.string() + ": cannot create folder: " + ec.message());
 }

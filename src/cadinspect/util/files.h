@@ -22,6 +22,10 @@ std::filesystem::path ResolveInside(const std::filesystem::path& root,
                                     const std::string& relative, const std::string& json_file,
                                     const std::string& key);
 
+// An existing output folder must be empty unless overwrite: InputError otherwise (also
+// when the path is a file).
+void CheckOutputFolder(const std::filesystem::path& folder, bool overwrite);
+
 // Makes an output folder. If it exists and is not empty, it is an InputError unless
 // overwrite is true: nothing the user gave is overwritten without asking.
 void PrepareOutputFolder(const std::filesystem::path& folder, bool overwrite);

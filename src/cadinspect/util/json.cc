@@ -31,6 +31,12 @@ void JsonNode::Fail(const std::string& expected) const {
   throw InputError(*file_, key_.empty() ? "<root>" : key_, expected);
 }
 
+void JsonNode::ExpectFormat(const char* format) const {
+  if (!IsObject()) Fail("expected a JSON object");
+  const std::string found = (*this)["format"].AsString();
+  if (found != format) (*this)["format"].Fail(std::string("expected \"") + format + "\", got \"" + found + "\"");
+}
+
 bool JsonNode::Has(const std::string& key) const {
   return node_->is_object() && node_->contains(key);
 }

@@ -51,6 +51,8 @@ class JsonNode {
   bool GetBool(const std::string& key, bool fallback) const;
 
   [[noreturn]] void Fail(const std::string& expected) const;
+  // A document: an object whose "format" is `format` (FORMATS.md). InputError otherwise.
+  void ExpectFormat(const char* format) const;
 
  private:
   JsonNode(std::shared_ptr<const Json> root, const Json* node,
