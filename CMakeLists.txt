@@ -39,6 +39,7 @@ find_package(assimp REQUIRED)
 find_package(OpenCASCADE REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
+find_package(SQLite3 REQUIRED)
 find_package(CLI11 QUIET)
 
 include(cmake/CadinspectModule.cmake)

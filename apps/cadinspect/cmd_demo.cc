@@ -16,6 +16,7 @@
 #include "cadinspect/inspect/assembly/result_json.h"
 #include "cadinspect/io/dataset.h"
 #include "cadinspect/report/overlay.h"
+#include "cadinspect/report/report_html.h"
 #include "cadinspect/io/image_io.h"
 #include "cadinspect/render/renderer.h"
 #include "cadinspect/sim/sample_models.h"
@@ -134,11 +135,13 @@ Action RegisterDemo(CLI::App& app) {
       const View& view = dataset.views.views[v];
       WriteImage(out / ("edgelets_" + view.id + ".png"), DrawEdgelets(dataset.LoadImage(view), views));
     }
+    WriteAssemblyReport(out / "report.html", result, dataset, inspector.options(), ReportOptions{});
     summary["metrics"] = confusion.ToJson();
     std::cout << std::setprecision(3) << "  metrics: TP " << confusion.tp << " FP " << confusion.fp << " TN "
               << confusion.tn << " FN " << confusion.fn << "; F-score " << confusion.FScore() << ", specificity "
               << confusion.Specificity() << "\n";
     WriteJsonFile(out / "summary.json", summary);
+    std::cout << "report: " << (out / "report.html").string() << "\n";
     std::cout << "wrote " << dataset_folder.string() << " (dataset), result.json, edgelets_*.png (matched green, "
               << "unmatched red, not considered grey), compare_*.png (captured | nominal render | difference), "
               << "summary.json\n";

@@ -1,5 +1,7 @@
 #include <unistd.h>
 
+#include <ctime>
+#include <filesystem>
 #include <iostream>
 
 #include "commands.h"
@@ -7,10 +9,26 @@
 #include "cadinspect/inspect/assembly/result_json.h"
 #include "cadinspect/io/dataset.h"
 #include "cadinspect/io/image_io.h"
+#include "cadinspect/report/history.h"
 #include "cadinspect/report/overlay.h"
+#include "cadinspect/report/report_html.h"
+#include "cadinspect/util/error.h"
 #include "cadinspect/util/files.h"
 
 namespace cadinspect::app {
+namespace {
+
+// Local time as ISO 8601 with its UTC offset, e.g. 2026-12-12T13:50:00+0000.
+std::string NowIso8601() {
+  const std::time_t now = std::time(nullptr);
+  std::tm local{};
+  localtime_r(&now, &local);
+  char buffer[64];
+  std::strftime(buffer, sizeof(buffer), "%Y-%m-%dT%H:%M:%S%z", &local);
+  return buffer;
+}
+
+}  // namespace
 
 void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o) {
   app.add_option("--matched-th", o->matched_th, "weighted matched ratio needed for ok")->capture_default_str();
@@ -22,6 +40,13 @@ void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o) {
   app.add_option("--theta", o->match.max_orientation_deg, "θ_th: largest gradient orientation difference, degrees")->capture_default_str();
   app.add_option("--crease", o->edgelets.crease_angle_deg, "dihedral angle of a CAD crease, degrees")->capture_default_str();
   app.add_option("--spacing-px", o->edgelet_spacing_px, "edgelet spacing in the image, px (0: every 'spacing' mm)")->capture_default_str();
+  app.add_option("--sigma", o->match.weight_sigma_px, "Gaussian weight of a match's distance, px")->capture_default_str();
+  app.add_flag("--expected-contrast", o->expected_contrast,
+               "consider only edgelets that show an edge in the CAD rendered at the refined pose");
+  app.add_option("--refine-levels", o->refine.pyramid_levels,
+                 "edge pyramid levels of the pose refinement (3-4 for a robot's centimetre errors)")->capture_default_str();
+  app.add_option("--refine-max-mm", o->refine.max_translation_mm, "largest accepted pose correction, mm")->capture_default_str();
+  app.add_option("--refine-max-deg", o->refine.max_rotation_deg, "largest accepted pose correction, degrees")->capture_default_str();
   app.add_flag("!--no-refine", o->refine.enabled, "do not refine the believed poses on the context's edges");
   app.add_flag("--refine-all-parts", o->refine.all_parts, "refine the pose on every part's edges, not only the context's");
   app.add_flag("!--no-silhouettes", o->silhouettes, "no silhouette edgelets");
@@ -29,16 +54,19 @@ void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o) {
 
 Action RegisterInspect(CLI::App& app) {
   struct Options {
-    std::string dataset, out;
+    std::string dataset, out, history, serial;
     bool overwrite = false;
     AssemblyInspectionOptions inspection;
   };
   auto o = std::make_shared<Options>();
   app.add_option("dataset", o->dataset, "dataset folder (FORMATS.md)")->required();
-  app.add_option("--out", o->out, "output folder for result.json")->required();
+  app.add_option("--out", o->out, "output folder for result.json, report.html and edgelets_<view>.png")->required();
   app.add_flag("--overwrite", o->overwrite, "replace the files of an existing output folder");
+  app.add_option("--history", o->history, "SQLite database to append the run to (created when absent)");
+  app.add_option("--serial", o->serial, "serial number of the inspected assembly, stored with --history");
   AddInspectionOptions(app, &o->inspection);
   return [o]() {
+    if (!o->serial.empty() && o->history.empty()) throw InputError("<options>", "--serial", "--history FILE to store it in");
     const Dataset dataset = ReadDataset(o->dataset);
     PrepareOutputFolder(o->out, o->overwrite);
     const AssemblyInspector inspector(dataset.assembly, o->inspection);
@@ -51,6 +79,13 @@ Action RegisterInspect(CLI::App& app) {
       if (done == total) std::cerr << "\n";
     });
     WriteJsonFile(std::filesystem::path(o->out) / "result.json", ResultToJson(result, o->inspection));
+    const std::string timestamp = NowIso8601();
+    ReportOptions report;
+    report.timestamp = timestamp;
+    WriteAssemblyReport(std::filesystem::path(o->out) / "report.html", result, dataset, o->inspection, report);
+    if (!o->history.empty())
+      AppendToHistory(o->history, result, std::filesystem::absolute(o->dataset).lexically_normal().string(), o->serial,
+                      timestamp);
     for (std::size_t v = 0; v < dataset.views.views.size(); ++v) {
       std::vector<const ElementView*> views;
       for (const ElementResult& e : result.elements) views.push_back(&e.views[v]);
@@ -65,7 +100,9 @@ Action RegisterInspect(CLI::App& app) {
                 << e.similarity << ", " << e.inspectable_views << " view(s))\n";
     }
     std::cout << result.elements.size() << " elements: " << nok << " nok, " << uninspectable
-              << " uninspectable; wrote " << o->out << "/result.json\n";
+              << " uninspectable; wrote " << o->out << "/result.json and " << o->out << "/report.html";
+    if (!o->history.empty()) std::cout << "; appended the run to " << o->history;
+    std::cout << "\n";
     return 0;
   };
 }

@@ -22,4 +22,4 @@ cadinspect_module(compare DEPS cadinspect_render opencv_imgproc TEST_DEPS cadins
 cadinspect_module(localize DEPS cadinspect_compare TEST_DEPS cadinspect_sim)
 cadinspect_module(inspect_assembly FOLDER inspect/assembly DEPS cadinspect_localize cadinspect_io TEST_DEPS cadinspect_sim)
 cadinspect_module(eval DEPS cadinspect_util)
-cadinspect_module(report DEPS cadinspect_inspect_assembly cadinspect_eval)
+cadinspect_module(report DEPS cadinspect_inspect_assembly cadinspect_eval SQLite::SQLite3 TEST_DEPS cadinspect_sim)
