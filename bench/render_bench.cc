@@ -1,12 +1,15 @@
 // render_bench: times Render (depth + part id + normal) of a procedural ~1M-triangle
 // wavy height field filling a 2104x1560 pinhole view; median of --runs after
-// --warmup renders, on all cores unless --threads says otherwise.
+// --warmup renders, on all cores unless --threads says otherwise. The default Render
+// (RenderOptions::Method::kAuto: the tiled rasteriser for this undistorted camera) is
+// timed; --raycast times the Embree ray caster (kRayCast) instead, and --compare
+// renders once with both and prints how many pixels agree.
 //
 // --dump-rays FILE writes the exact float32 rays Render casts as FILE (.npy, N x 6:
 // origin, direction in the world frame), and beside it FILE's stem + ".vertices.npy"
 // (V x 3 float32, world frame), ".triangles.npy" (T x 3 uint32) and ".t_hit.npy" (N
-// float32: our hit distance in units of the ray direction, inf for none), for
-// bench/open3d_raycast.py.
+// float32: our hit distance in units of the ray direction, inf for none, from the
+// timed method's buffers), for bench/open3d_raycast.py.
 #include <tbb/info.h>
 
 #include <algorithm>
@@ -108,7 +111,8 @@ std::filesystem::path Sibling(const std::filesystem::path& file, const std::stri
 
 int main(int argc, char** argv) {
   int runs = 15, warmup = 3, threads = 0, grid_x = 820, grid_y = 610, tile = 16;
-  bool streams = false, robust = true, part_id_only = false;
+  int raster_tile = 64;
+  bool streams = false, robust = true, part_id_only = false, raycast = false, compare = false;
   std::string quality = "high", dump_rays;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -125,13 +129,16 @@ int main(int argc, char** argv) {
     else if (arg == "--grid") { grid_x = std::stoi(next()); grid_y = grid_x * 3 / 4; }
     else if (arg == "--tile") tile = std::stoi(next());
     else if (arg == "--streams") streams = true;
+    else if (arg == "--raycast") raycast = true;
+    else if (arg == "--compare") compare = true;
+    else if (arg == "--raster-tile") raster_tile = std::stoi(next());
     else if (arg == "--part-id-only") part_id_only = true;
     else if (arg == "--no-robust") robust = false;
     else if (arg == "--quality") quality = next();
     else if (arg == "--dump-rays") dump_rays = next();
     else {
       std::cerr << "usage: render_bench [--runs N] [--warmup N] [--threads N] [--grid N] "
-                   "[--tile N] [--streams] [--part-id-only] [--no-robust] [--quality low|medium|high] [--dump-rays FILE]\n";
+                   "[--tile N] [--raster-tile N] [--raycast] [--compare] [--streams] [--part-id-only] [--no-robust] [--quality low|medium|high] [--dump-rays FILE]\n";
       return 2;
     }
   }
@@ -163,6 +170,8 @@ int main(int argc, char** argv) {
   options.triangle_id = false;
   options.ray_streams = streams;
   options.tile_size = tile;
+  options.raster.tile_size = raster_tile;
+  options.method = raycast ? cadinspect::RenderOptions::Method::kRayCast : cadinspect::RenderOptions::Method::kAuto;
   if (part_id_only) options.depth = options.normal = false;
 
   // Frames rendered into the same buffers (RenderInto), as a simulator or an
@@ -189,8 +198,9 @@ int main(int argc, char** argv) {
   std::printf("threads=%d\n", tbb::info::default_concurrency());
   std::printf("triangles=%zu\n", raycaster.triangle_count());
   std::printf("image=%dx%d\n", camera.width(), camera.height());
-  std::printf("mode=%s robust=%d quality=%s\n", streams ? "rtcIntersect1M" : "rtcIntersect16",
-              robust ? 1 : 0, quality.c_str());
+  std::printf("method=%s\n", raycast ? "raycast" : "raster (kAuto)");
+  std::printf("mode=%s robust=%d quality=%s raster_tile=%d\n", streams ? "rtcIntersect1M" : "rtcIntersect16",
+              robust ? 1 : 0, quality.c_str(), raster_tile);
   std::printf("build_s=%.4f\n", build_s);
   std::printf("render_median_s=%.4f\n", median);
   std::printf("render_min_s=%.4f\n", *std::min_element(times.begin(), times.end()));
@@ -198,6 +208,36 @@ int main(int argc, char** argv) {
   std::printf("render_fresh_buffers_median_s=%.4f\n", Median(fresh_times));
   std::printf("mrays_per_s=%.1f\n", pixels / median / 1e6);
   std::printf("hit_fraction=%.4f\n", hits / pixels);
+
+  if (compare) {
+    // The other method on the same pixels: identical (part, triangle) and depth within
+    // 1e-3 relative where both hit the same triangle.
+    cadinspect::RenderOptions other_options = options;
+    other_options.triangle_id = true;
+    cadinspect::RenderOptions timed_options = other_options;
+    other_options.method = raycast ? cadinspect::RenderOptions::Method::kAuto
+                                   : cadinspect::RenderOptions::Method::kRayCast;
+    const cadinspect::RenderBuffers a = cadinspect::Render(raycaster, camera, cam_from_world, timed_options);
+    const cadinspect::RenderBuffers b = cadinspect::Render(raycaster, camera, cam_from_world, other_options);
+    long same_id = 0, depth_close = 0, both_hit = 0;
+    double max_normal = 0;
+    for (int v = 0; v < camera.height(); ++v) {
+      for (int u = 0; u < camera.width(); ++u) {
+        const bool same = a.part_id.at<int>(v, u) == b.part_id.at<int>(v, u) &&
+                          a.triangle_id.at<int>(v, u) == b.triangle_id.at<int>(v, u);
+        same_id += same;
+        if (!same || a.part_id.at<int>(v, u) < 0) continue;
+        ++both_hit;
+        const float da = a.depth.at<float>(v, u), db = b.depth.at<float>(v, u);
+        depth_close += std::abs(da - db) <= 1e-3f * std::max(std::abs(da), std::abs(db));
+        const cv::Vec3f na = a.normal.at<cv::Vec3f>(v, u), nb = b.normal.at<cv::Vec3f>(v, u);
+        for (int k = 0; k < 3; ++k) max_normal = std::max(max_normal, static_cast<double>(std::abs(na[k] - nb[k])));
+      }
+    }
+    std::printf("compare_same_part_and_triangle=%.6f\n", same_id / pixels);
+    std::printf("compare_depth_within_1e-3=%.6f\n", both_hit ? static_cast<double>(depth_close) / both_hit : 1.0);
+    std::printf("compare_max_normal_difference=%.3g\n", max_normal);
+  }
 
   if (!dump_rays.empty()) {
     const std::filesystem::path path(dump_rays);

@@ -33,7 +33,7 @@ namespace cadinspect {
 struct RasterOptions {
   // Side (pixels) of the square screen tiles that triangles are binned into and that
   // oneTBB rasterises in parallel; 8..256.
-  int tile_size = 32;
+  int tile_size = 64;
   // Pinhole: triangles are clipped to camera-frame z >= near_mm (mm) before projection;
   // > 0.
   double near_mm = 1e-3;
@@ -53,6 +53,9 @@ struct RasterTile {
   const int* part = nullptr;           // part index, -1 where nothing is hit
   const int* triangle = nullptr;       // triangle index in the part's mesh, -1 for none
   const float* depth = nullptr;        // camera-frame z (mm), 0 where nothing is hit
+  // Normal (x, y, z per pixel, not unit) of the hit triangle's plane in the camera frame, of
+  // either sign (not yet turned to face the camera); (0, 0, 0) where nothing is hit.
+  const float* normal = nullptr;
 };
 
 // Called once per tile, from oneTBB worker threads, for every tile of the image

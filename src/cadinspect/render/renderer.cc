@@ -201,6 +201,8 @@ class PixelRayGenerator {
 
   // Camera-frame z of the hit at distance t along the ray (z0 is 0 for a pinhole).
   float Depth(float t) const { return z0_ + t; }
+  // The inverse: distance along the ray of the point at camera-frame z = depth.
+  float Distance(float depth) const { return depth - z0_; }
 
  private:
   bool telecentric_;
@@ -359,7 +361,67 @@ class TileRenderer {
       for (int u = x0; u < x1; ++u) {
         const RTCRayHit& ray_hit = scratch_.stream[static_cast<std::size_t>(v - y0) * tile_width + (u - x0)];
         const Eigen::Vector3f ng(ray_hit.hit.Ng_x, ray_hit.hit.Ng_y, ray_hit.hit.Ng_z);
-        WritePixel(u, v, ray_hit.ray.tfar, ray_hit.hit.geomID, ray_hit.hit.primID, ng, rows);
+        WritePixel(u, v, s_.rays->Depth(ray_hit.ray.tfar), ray_hit.ray.tfar, ray_hit.hit.geomID,
+                   ray_hit.hit.primID, RotateToCam(ng), rows);
+      }
+    }
+  }
+
+  // Writes a rasterised tile's pixels through the same per-pixel code as the ray
+  // caster's (WritePixel: facing normal, shading, shadow rays).
+  void ResolveRaster(const RasterTile& tile) {
+    if (!s_.first_row.shaded) {
+      ResolveRasterUnshaded(tile);
+      return;
+    }
+    const int stride = tile.x1 - tile.x0;
+    for (int v = tile.y0; v < tile.y1; ++v) {
+      const RowPointers rows = Rows(v);
+      const std::size_t row = static_cast<std::size_t>(v - tile.y0) * stride;
+      for (int u = tile.x0; u < tile.x1; ++u) {
+        const std::size_t i = row + (u - tile.x0);
+        const int part = tile.part[i];
+        const Eigen::Vector3f normal(tile.normal[3 * i], tile.normal[3 * i + 1], tile.normal[3 * i + 2]);
+        if (part < 0) {
+          WritePixel(u, v, 0.0f, 0.0f, RTC_INVALID_GEOMETRY_ID, RTC_INVALID_GEOMETRY_ID, normal, rows);
+          continue;
+        }
+        const float depth = tile.depth[i];
+        WritePixel(u, v, depth, s_.rays->Distance(depth), static_cast<unsigned>(part),
+                   static_cast<unsigned>(tile.triangle[i]), normal, rows);
+      }
+    }
+  }
+
+  // ResolveRaster without the shaded buffer: straight loops per tile row with
+  // FaceCamera's arithmetic (the same values), vectorised by the compiler. Background
+  // normals are zero and stay zero.
+  void ResolveRasterUnshaded(const RasterTile& tile) {
+    const int stride = tile.x1 - tile.x0;
+    const bool telecentric = s_.rays->telecentric();
+    for (int v = tile.y0; v < tile.y1; ++v) {
+      const RowPointers rows = Rows(v);
+      const std::size_t row = static_cast<std::size_t>(v - tile.y0) * stride;
+      const float* depth = tile.depth + row;
+      if (rows.depth) std::copy(depth, depth + stride, rows.depth + tile.x0);
+      if (rows.part_id) std::copy(tile.part + row, tile.part + row + stride, rows.part_id + tile.x0);
+      if (rows.triangle_id)
+        std::copy(tile.triangle + row, tile.triangle + row + stride, rows.triangle_id + tile.x0);
+      if (!rows.normal) continue;
+      const float* in = tile.normal + 3 * row;
+      float* out = &rows.normal[tile.x0][0];
+      const float dy = telecentric ? 0.0f : s_.rays->Normalised(tile.x0, v).y();
+      for (int i = 0; i < stride; ++i) {
+        const float x = in[3 * i], y = in[3 * i + 1], z = in[3 * i + 2];
+        const float length2 = x * x + y * y + z * z;
+        const float dx = telecentric ? 0.0f : s_.rays->Normalised(tile.x0 + i, v).x();
+        const float facing = x * dx + y * dy + z;
+        const float inverse = length2 > 0.0f ? 1.0f / std::sqrt(length2) : 0.0f;
+        // (+-1) / sqrt(length2) is exactly +-(1 / sqrt(length2)).
+        const float scale = facing > 0.0f ? -inverse : inverse;
+        out[3 * i] = x * scale;
+        out[3 * i + 1] = y * scale;
+        out[3 * i + 2] = z * scale;
       }
     }
   }
@@ -377,11 +439,13 @@ class TileRenderer {
     return rows;
   }
 
-  // ng: Embree's unnormalised geometric normal of the hit triangle, world frame (its
-  // sign does not matter: the normal is turned to face the camera). Using it instead
-  // of the mesh's face normals saves a cache miss per pixel.
-  void WritePixel(int u, int v, float t, unsigned geom_id, unsigned prim_id,
-                  const Eigen::Vector3f& ng, const RowPointers& rows) {
+  // depth: camera-frame z of the hit; t: its distance along the pixel's ray.
+  // normal_in_cam: the hit triangle's normal in the camera frame, of any length and
+  // sign (it is normalised and turned to face the camera here): for the ray caster
+  // Embree's geometric normal rotated (which saves a cache miss per pixel on the mesh's
+  // face normals), for the rasteriser its plane normal.
+  void WritePixel(int u, int v, float depth, float t, unsigned geom_id, unsigned prim_id,
+                  const Eigen::Vector3f& normal_in_cam, const RowPointers& rows) {
     if (geom_id == RTC_INVALID_GEOMETRY_ID) {
       if (rows.depth) rows.depth[u] = 0.0f;
       if (rows.part_id) rows.part_id[u] = -1;
@@ -390,11 +454,11 @@ class TileRenderer {
       if (rows.shaded) rows.shaded[u] = s_.shader->background();
       return;
     }
-    if (rows.depth) rows.depth[u] = s_.rays->Depth(t);
+    if (rows.depth) rows.depth[u] = depth;
     if (rows.part_id) rows.part_id[u] = static_cast<int>(geom_id);
     if (rows.triangle_id) rows.triangle_id[u] = static_cast<int>(prim_id);
     if (!s_.need_normal) return;
-    const Eigen::Vector3f normal = FacingNormal(u, v, ng);
+    const Eigen::Vector3f normal = FaceCamera(u, v, normal_in_cam);
     if (rows.normal) rows.normal[u] = cv::Vec3f(normal.x(), normal.y(), normal.z());
     if (rows.shaded) rows.shaded[u] = ShadePixel(u, v, t, static_cast<int>(geom_id), normal);
   }
@@ -411,13 +475,20 @@ class TileRenderer {
     return s_.shader->Shade(s_.materials[part], normal, to_eye, light_visible);
   }
 
-  // The same arithmetic as FinishPacket's, for one pixel.
-  Eigen::Vector3f FacingNormal(int u, int v, const Eigen::Vector3f& ng) const {
+  // Embree's world-frame geometric normal in the camera frame (FinishPacket's
+  // arithmetic).
+  Eigen::Vector3f RotateToCam(const Eigen::Vector3f& ng) const {
     const Eigen::Matrix3f& r = s_.cam_from_world_rotation;
     const float gx = ng.x(), gy = ng.y(), gz = ng.z();
-    float x = r(0, 0) * gx + r(0, 1) * gy + r(0, 2) * gz;
-    float y = r(1, 0) * gx + r(1, 1) * gy + r(1, 2) * gz;
-    float z = r(2, 0) * gx + r(2, 1) * gy + r(2, 2) * gz;
+    return {r(0, 0) * gx + r(0, 1) * gy + r(0, 2) * gz, r(1, 0) * gx + r(1, 1) * gy + r(1, 2) * gz,
+            r(2, 0) * gx + r(2, 1) * gy + r(2, 2) * gz};
+  }
+
+  // A camera-frame normal of any length and sign made unit and turned to face the
+  // camera along pixel (u, v)'s ray: the same arithmetic as FinishPacket's, for one
+  // pixel. Shared by both methods.
+  Eigen::Vector3f FaceCamera(int u, int v, const Eigen::Vector3f& n) const {
+    const float x = n.x(), y = n.y(), z = n.z();
     const float length2 = x * x + y * y + z * z;
     const Eigen::Vector3f direction = s_.rays->DirectionInCam(u, v);
     const float dx = s_.rays->telecentric() ? 0.0f : direction.x();
@@ -465,8 +536,11 @@ class TileRenderer {
 }  // namespace
 
 void RenderOptions::Check() const {
+  CADINSPECT_CHECK(method == Method::kAuto || method == Method::kRayCast || method == Method::kRaster)
+      << "RenderOptions.method";
   CADINSPECT_CHECK(tile_size >= 4 && tile_size <= 256 && tile_size % kPacketSide == 0)
       << "RenderOptions.tile_size must be a multiple of 4 in [4, 256], got " << tile_size;
+  raster.Check();
   shading.Check();
 }
 
@@ -482,6 +556,10 @@ void RenderInto(const Raycaster& raycaster, const Camera& camera, const Rigid3& 
   CADINSPECT_CHECK(buffers_out != nullptr);
   options.Check();
   CADINSPECT_CHECK(camera.valid()) << "camera not initialised";
+  CADINSPECT_CHECK(options.method != RenderOptions::Method::kRaster || CanRasterize(camera))
+      << "RenderOptions.method kRaster needs a camera without distortion";
+  const bool raster = options.method == RenderOptions::Method::kRaster ||
+                      (options.method == RenderOptions::Method::kAuto && CanRasterize(camera));
   std::vector<std::uint8_t> visible;
   const bool all_visible =
       raycaster.PartVisibility(options.hidden_parts, options.only_parts, &visible);
@@ -533,9 +611,17 @@ void RenderInto(const Raycaster& raycaster, const Camera& camera, const Rigid3& 
     setup.materials.push_back(Shader::ToSurfaceMaterial(raycaster.material(part)));
   }
 
+  tbb::enumerable_thread_specific<TileScratch> scratch;
+  if (raster) {
+    Rasterize(raycaster, camera, cam_from_world, visible, options.raster, [&](const RasterTile& tile) {
+      const internal::FlushDenormalsScope flush_denormals;  // for the shadow rays
+      TileRenderer renderer(setup, &scratch.local());
+      renderer.ResolveRaster(tile);
+    });
+    return;
+  }
   const int tile = options.tile_size;
   const int tiles_x = (width + tile - 1) / tile, tiles_y = (height + tile - 1) / tile;
-  tbb::enumerable_thread_specific<TileScratch> scratch;
   tbb::parallel_for(tbb::blocked_range<int>(0, tiles_x * tiles_y),
                     [&](const tbb::blocked_range<int>& range) {
                       const internal::FlushDenormalsScope flush_denormals;

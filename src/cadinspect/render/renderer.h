@@ -9,6 +9,12 @@
 // the scene's bounding box so that everything is in front. Tiles of pixels are traced
 // in parallel (oneTBB) as coherent 4x4 packets (rtcIntersect16); the output does not
 // depend on the thread count.
+//
+// For a camera without distortion (pinhole with all-zero distortion, or telecentric)
+// the primary buffers are rasterised instead (render/rasterizer.h: the same pixel
+// centres, the same Embree vertices, a tiled z-buffer) unless RenderOptions::method
+// asks for ray casting; normals and shading go through the same per-pixel code in both
+// methods, and shadow rays are always Embree rays.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -17,12 +23,21 @@
 
 #include "cadinspect/camera/camera.h"
 #include "cadinspect/geometry/rigid3.h"
+#include "cadinspect/render/rasterizer.h"
 #include "cadinspect/render/raycaster.h"
 #include "cadinspect/render/shading.h"
 
 namespace cadinspect {
 
 struct RenderOptions {
+  enum class Method {
+    kAuto,     // kRaster when the camera allows it (CanRasterize), else kRayCast
+    kRayCast,  // one Embree ray per pixel centre
+    kRaster,   // tiled z-buffer; an undistorted camera is required (CADINSPECT_CHECK)
+  };
+  // How the primary buffers are computed; both give the same buffers up to rounding
+  // (pixel centres on triangle edges may go to either triangle).
+  Method method = Method::kAuto;
   bool depth = true;        // fill RenderBuffers::depth
   bool part_id = true;      // fill RenderBuffers::part_id
   bool triangle_id = true;  // fill RenderBuffers::triangle_id
@@ -31,10 +46,12 @@ struct RenderOptions {
   std::vector<int> hidden_parts;  // parts the rays pass through (indices into Assembly::parts)
   std::vector<int> only_parts;    // if not empty, the only parts that are rendered
   ShadingOptions shading;         // lights and background of the shaded buffer
-  int tile_size = 16;  // side of the square pixel tiles given to oneTBB; multiple of 4, 4..256
+  // Ray casting: side of the square pixel tiles given to oneTBB; multiple of 4, 4..256.
+  int tile_size = 16;
   // Trace each tile as one coherent ray stream (rtcIntersect1M) instead of 4x4
   // rtcIntersect16 packets. Same result; packets measured faster (docs/BENCHMARKS.md).
   bool ray_streams = false;
+  RasterOptions raster;  // tiles and near plane of the rasteriser (method kRaster)
 
   // InternalError naming the bad field.
   void Check() const;

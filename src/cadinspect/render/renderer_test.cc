@@ -120,14 +120,25 @@ bool BitEqual(const cv::Mat& a, const cv::Mat& b) {
 
 const Eigen::Vector3d kBoxSize(40, 30, 20);
 
-TEST(RendererTest, BoxDepthNormalsAndSilhouetteMatchAnalytic) {
+// Tests against analytic truth run with both methods of computing the primary buffers.
+constexpr RenderOptions::Method kBothMethods[] = {RenderOptions::Method::kRayCast,
+                                                  RenderOptions::Method::kRaster};
+
+RenderOptions MethodOptions(RenderOptions::Method method) {
+  RenderOptions options;
+  options.method = method;
+  return options;
+}
+
+// Run with both methods by the TEST below.
+void BoxDepthNormalsAndSilhouetteMatchAnalytic(RenderOptions::Method method) {
   const Rigid3 world_from_box = Rigid3::AxisAngle(Eigen::Vector3d(1, 2, 3).normalized(), 0.4);
   const Assembly scene = MakeScene({{MakeCenteredBox(kBoxSize), world_from_box}});
   const Raycaster raycaster(scene);
   const Camera camera = TestPinhole();
   const Rigid3 cam_from_world =
       Rigid3::LookAt(Eigen::Vector3d(60, -40, 150), Eigen::Vector3d(2, 1, 0), Eigen::Vector3d::UnitY());
-  const RenderBuffers buffers = Render(raycaster, camera, cam_from_world);
+  const RenderBuffers buffers = Render(raycaster, camera, cam_from_world, MethodOptions(method));
   ASSERT_EQ(buffers.depth.type(), CV_32F);
   ASSERT_EQ(buffers.part_id.type(), CV_32S);
   ASSERT_EQ(buffers.normal.type(), CV_32FC3);
@@ -178,7 +189,15 @@ TEST(RendererTest, BoxDepthNormalsAndSilhouetteMatchAnalytic) {
   EXPECT_GT(min_normal_dot, 0.9999);
 }
 
-TEST(RendererTest, SphereDepthNormalsAndSilhouetteMatchAnalytic) {
+TEST(RendererTest, BoxDepthNormalsAndSilhouetteMatchAnalytic) {
+  for (RenderOptions::Method method : kBothMethods) {
+    SCOPED_TRACE(method == RenderOptions::Method::kRaster ? "raster" : "raycast");
+    BoxDepthNormalsAndSilhouetteMatchAnalytic(method);
+  }
+}
+
+// Run with both methods by the TEST below.
+void SphereDepthNormalsAndSilhouetteMatchAnalytic(RenderOptions::Method method) {
   const double radius = 30;
   const Eigen::Vector3d centre(5, -3, 10);
   Mesh sphere = MakeIcosphere(radius, 5);
@@ -190,7 +209,7 @@ TEST(RendererTest, SphereDepthNormalsAndSilhouetteMatchAnalytic) {
   const double distance = 200;
   const Rigid3 cam_from_world = Rigid3::LookAt(centre + Eigen::Vector3d(0, 0, distance), centre,
                                                Eigen::Vector3d::UnitY());
-  const RenderBuffers buffers = Render(raycaster, camera, cam_from_world);
+  const RenderBuffers buffers = Render(raycaster, camera, cam_from_world, MethodOptions(method));
 
   // The silhouette is a circle of radius f tan(asin(r / D)) about the principal point.
   const double expected_radius = 500 * std::tan(std::asin(radius / distance));
@@ -226,7 +245,15 @@ TEST(RendererTest, SphereDepthNormalsAndSilhouetteMatchAnalytic) {
   EXPECT_GT(min_normal_dot, std::cos(0.03));  // facets of about 2 degrees
 }
 
-TEST(RendererTest, TelecentricSilhouetteIsFocalTimesSizeAndSeesBehindTheImagePlane) {
+TEST(RendererTest, SphereDepthNormalsAndSilhouetteMatchAnalytic) {
+  for (RenderOptions::Method method : kBothMethods) {
+    SCOPED_TRACE(method == RenderOptions::Method::kRaster ? "raster" : "raycast");
+    SphereDepthNormalsAndSilhouetteMatchAnalytic(method);
+  }
+}
+
+// Run with both methods by the TEST below.
+void TelecentricSilhouetteIsFocalTimesSizeAndSeesBehindTheImagePlane(RenderOptions::Method method) {
   const Eigen::Vector3d size(20, 10, 5);
   const Assembly scene = MakeScene({{MakeCenteredBox(size), Rigid3::Identity()}});
   const Raycaster raycaster(scene);
@@ -235,7 +262,7 @@ TEST(RendererTest, TelecentricSilhouetteIsFocalTimesSizeAndSeesBehindTheImagePla
   for (double height : {100.0, 0.0}) {  // 0: the image plane cuts the box
     const Rigid3 cam_from_world = Rigid3::LookAt(Eigen::Vector3d(0, 0, height),
                                                  Eigen::Vector3d(0, 0, -1000), Eigen::Vector3d::UnitY());
-    const RenderBuffers buffers = Render(raycaster, camera, cam_from_world);
+    const RenderBuffers buffers = Render(raycaster, camera, cam_from_world, MethodOptions(method));
     const cv::Mat mask = buffers.part_id == 0;
     const cv::Rect box = cv::boundingRect(mask);
     // The box spans [-10, 10] mm: (cx - 80, cx + 80) = (79.7, 239.7), centres 80 .. 239.
@@ -246,6 +273,13 @@ TEST(RendererTest, TelecentricSilhouetteIsFocalTimesSizeAndSeesBehindTheImagePla
     EXPECT_NEAR(buffers.depth.at<float>(120, 160), height - 2.5, 1e-3) << "height " << height;
     const cv::Vec3f n = buffers.normal.at<cv::Vec3f>(120, 160);
     EXPECT_NEAR(n[2], -1.0, 1e-6);
+  }
+}
+
+TEST(RendererTest, TelecentricSilhouetteIsFocalTimesSizeAndSeesBehindTheImagePlane) {
+  for (RenderOptions::Method method : kBothMethods) {
+    SCOPED_TRACE(method == RenderOptions::Method::kRaster ? "raster" : "raycast");
+    TelecentricSilhouetteIsFocalTimesSizeAndSeesBehindTheImagePlane(method);
   }
 }
 
@@ -312,7 +346,8 @@ Eigen::Vector2i PixelOf(const Camera& camera, const Rigid3& cam_from_world, cons
   return {static_cast<int>(std::lround(pixel.x())), static_cast<int>(std::lround(pixel.y()))};
 }
 
-TEST(RendererTest, HiddenAndOnlyParts) {
+// Run with both methods by the TEST below.
+void HiddenAndOnlyParts(RenderOptions::Method method) {
   const Assembly scene = FrontBackScene();
   const Raycaster raycaster(scene);
   const Camera camera = TestPinhole();
@@ -321,6 +356,7 @@ TEST(RendererTest, HiddenAndOnlyParts) {
   const Eigen::Vector2i side = PixelOf(camera, cam_from_world, {40, 0, 0});
 
   RenderOptions options;
+  options.method = method;
   RenderBuffers all = Render(raycaster, camera, cam_from_world, options);
   EXPECT_EQ(all.part_id.at<int>(centre.y(), centre.x()), 0);
   EXPECT_NEAR(all.depth.at<float>(centre.y(), centre.x()), 200 - 22.5, 1e-3);
@@ -354,7 +390,15 @@ TEST(RendererTest, HiddenAndOnlyParts) {
   EXPECT_THROW(Render(raycaster, camera, cam_from_world, options), InternalError);
 }
 
-TEST(RendererTest, HidingWorksWithMoreThan32Parts) {
+TEST(RendererTest, HiddenAndOnlyParts) {
+  for (RenderOptions::Method method : kBothMethods) {
+    SCOPED_TRACE(method == RenderOptions::Method::kRaster ? "raster" : "raycast");
+    HiddenAndOnlyParts(method);
+  }
+}
+
+// Run with both methods by the TEST below.
+void HidingWorksWithMoreThan32Parts(RenderOptions::Method method) {
   // 40 plates stacked along z: the filter-function path (no ray-mask bit per part).
   std::vector<PlacedMesh> placed;
   for (int i = 0; i < 40; ++i)
@@ -365,6 +409,7 @@ TEST(RendererTest, HidingWorksWithMoreThan32Parts) {
   const Rigid3 cam_from_world = TopCamera();
   const Eigen::Vector2i centre = PixelOf(camera, cam_from_world, {0, 0, 0});
   RenderOptions options;
+  options.method = method;
   EXPECT_EQ(Render(raycaster, camera, cam_from_world, options).part_id.at<int>(centre.y(), centre.x()), 0);
   for (int i = 0; i < 35; ++i) options.hidden_parts.push_back(i);
   RenderBuffers buffers = Render(raycaster, camera, cam_from_world, options);
@@ -380,6 +425,13 @@ TEST(RendererTest, HidingWorksWithMoreThan32Parts) {
   const std::vector<RayHit> hits = raycaster.Cast(std::span<const Ray3>(&down, 1), query);
   EXPECT_EQ(hits[0].part, 3);
   EXPECT_NEAR(hits[0].distance, 200 - (100 - 6 + 0.5), 1e-3);
+}
+
+TEST(RendererTest, HidingWorksWithMoreThan32Parts) {
+  for (RenderOptions::Method method : kBothMethods) {
+    SCOPED_TRACE(method == RenderOptions::Method::kRaster ? "raster" : "raycast");
+    HidingWorksWithMoreThan32Parts(method);
+  }
 }
 
 Assembly BoxAndSphereScene() {
@@ -497,7 +549,11 @@ float CentreShade(double tilt_rad, const ShadingOptions& shading, const Material
                                                Eigen::Vector3d::UnitY());
   RenderOptions options;
   options.shading = shading;
+  options.method = RenderOptions::Method::kRayCast;
+  const float ray_cast = Render(raycaster, camera, cam_from_world, options).shaded.at<float>(120, 160);
+  options.method = RenderOptions::Method::kRaster;
   const RenderBuffers buffers = Render(raycaster, camera, cam_from_world, options);
+  EXPECT_NEAR(buffers.shaded.at<float>(120, 160), ray_cast, 1e-5);  // both methods shade alike
   return buffers.shaded.at<float>(120, 160);  // the principal point: the ray is -z
 }
 
@@ -535,7 +591,7 @@ TEST(ShadingTest, RingLightFavoursFacingSurfacesAndFollowsLambert) {
   EXPECT_EQ(CentreShade(0.0, ring, shiny), 1.0f);
 }
 
-TEST(ShadingTest, ShadowsDarkenOccludedPoints) {
+void ShadowsDarkenOccludedPoints(RenderOptions::Method method) {
   // A plate at z = 0 and a small block floating above it.
   Material matte;
   matte.specular = 0;
@@ -547,6 +603,7 @@ TEST(ShadingTest, ShadowsDarkenOccludedPoints) {
   const Rigid3 cam_from_world = Rigid3::LookAt(Eigen::Vector3d(0, 0, 150), Eigen::Vector3d(0, 0, 0),
                                                Eigen::Vector3d::UnitY());
   RenderOptions options;
+  options.method = method;
   options.shading.ring_light = 0;
   options.shading.ambient = 0.1;
   options.shading.background = 0.25;
@@ -564,6 +621,13 @@ TEST(ShadingTest, ShadowsDarkenOccludedPoints) {
   options.hidden_parts = {1};
   const RenderBuffers hidden = Render(raycaster, camera, cam_from_world, options);
   EXPECT_NEAR(hidden.shaded.at<float>(under.y(), under.x()), without.shaded.at<float>(under.y(), under.x()), 1e-6);
+}
+
+TEST(ShadingTest, ShadowsDarkenOccludedPoints) {
+  for (RenderOptions::Method method : kBothMethods) {
+    SCOPED_TRACE(method == RenderOptions::Method::kRaster ? "raster" : "raycast");
+    ShadowsDarkenOccludedPoints(method);
+  }
 }
 
 TEST(RendererTest, DeterministicAcrossThreadCountsAndTraversalModes) {
