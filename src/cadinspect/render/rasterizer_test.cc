@@ -17,6 +17,7 @@
 #include "cadinspect/render/raycaster.h"
 #include "cadinspect/render/renderer.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/testing/scenes.h"
 #include "cadinspect/util/parallel.h"
 
 namespace cadinspect {
@@ -24,25 +25,8 @@ namespace {
 
 using Method = RenderOptions::Method;
 
-struct PlacedMesh {
-  Mesh mesh;
-  Rigid3 world_from_part;
-  Material material = {};
-};
-
-Assembly MakeScene(std::vector<PlacedMesh> placed) {
-  Assembly assembly;
-  assembly.name = "scene";
-  for (std::size_t i = 0; i < placed.size(); ++i) {
-    Part part;
-    part.name = "part" + std::to_string(i);
-    part.mesh = std::make_shared<const Mesh>(std::move(placed[i].mesh));
-    part.world_from_part = placed[i].world_from_part;
-    part.material = placed[i].material;
-    assembly.AddPart(std::move(part));
-  }
-  return assembly;
-}
+using testing::MakeScene;
+using testing::PlacedMesh;
 
 bool BitEqual(const cv::Mat& a, const cv::Mat& b) {
   if (a.size() != b.size() || a.type() != b.type()) return false;

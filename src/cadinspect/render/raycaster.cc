@@ -225,6 +225,27 @@ void Raycaster::PrepareContext(const std::vector<std::uint8_t>& visible, bool al
   }
 }
 
+namespace {
+
+// An Embree ray from a world ray (unit direction) and the query's range and mask.
+void FillRay(const Ray3& ray, const RayQuery& query, unsigned mask, RTCRay* out) {
+  const Eigen::Vector3f direction = UnitDirection(ray);
+  out->org_x = static_cast<float>(ray.origin.x());
+  out->org_y = static_cast<float>(ray.origin.y());
+  out->org_z = static_cast<float>(ray.origin.z());
+  out->dir_x = direction.x();
+  out->dir_y = direction.y();
+  out->dir_z = direction.z();
+  out->tnear = query.t_min;
+  out->tfar = query.t_max;
+  out->time = 0.0f;
+  out->mask = mask;
+  out->id = 0;
+  out->flags = 0;
+}
+
+}  // namespace
+
 std::vector<RayHit> Raycaster::Cast(std::span<const Ray3> rays_in_world,
                                     const RayQuery& query) const {
   query.Check();
@@ -239,21 +260,8 @@ std::vector<RayHit> Raycaster::Cast(std::span<const Ray3> rays_in_world,
         unsigned ray_mask = 0;
         PrepareContext(visible, all_visible, /*coherent=*/false, &context, &ray_mask);
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
-          const Ray3& ray = rays_in_world[i];
-          const Eigen::Vector3f direction = UnitDirection(ray);
           RTCRayHit ray_hit;
-          ray_hit.ray.org_x = static_cast<float>(ray.origin.x());
-          ray_hit.ray.org_y = static_cast<float>(ray.origin.y());
-          ray_hit.ray.org_z = static_cast<float>(ray.origin.z());
-          ray_hit.ray.dir_x = direction.x();
-          ray_hit.ray.dir_y = direction.y();
-          ray_hit.ray.dir_z = direction.z();
-          ray_hit.ray.tnear = query.t_min;
-          ray_hit.ray.tfar = query.t_max;
-          ray_hit.ray.time = 0.0f;
-          ray_hit.ray.mask = ray_mask;
-          ray_hit.ray.id = 0;
-          ray_hit.ray.flags = 0;
+          FillRay(rays_in_world[i], query, ray_mask, &ray_hit.ray);
           ray_hit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
           ray_hit.hit.primID = RTC_INVALID_GEOMETRY_ID;
           ray_hit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
@@ -284,21 +292,8 @@ std::vector<std::uint8_t> Raycaster::Occluded(std::span<const Ray3> rays_in_worl
         unsigned ray_mask = 0;
         PrepareContext(visible, all_visible, /*coherent=*/false, &context, &ray_mask);
         for (std::size_t i = range.begin(); i != range.end(); ++i) {
-          const Ray3& ray = rays_in_world[i];
-          const Eigen::Vector3f direction = UnitDirection(ray);
           RTCRay shadow;
-          shadow.org_x = static_cast<float>(ray.origin.x());
-          shadow.org_y = static_cast<float>(ray.origin.y());
-          shadow.org_z = static_cast<float>(ray.origin.z());
-          shadow.dir_x = direction.x();
-          shadow.dir_y = direction.y();
-          shadow.dir_z = direction.z();
-          shadow.tnear = query.t_min;
-          shadow.tfar = query.t_max;
-          shadow.time = 0.0f;
-          shadow.mask = ray_mask;
-          shadow.id = 0;
-          shadow.flags = 0;
+          FillRay(rays_in_world[i], query, ray_mask, &shadow);
           rtcOccluded1(scene_, &context.context, &shadow);
           // Embree sets tfar to -inf on a hit.
           occluded[i] = shadow.tfar < 0.0f ? 1 : 0;

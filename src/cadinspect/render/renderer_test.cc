@@ -12,6 +12,7 @@
 #include "cadinspect/geometry/primitives.h"
 #include "cadinspect/render/raycaster.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/testing/scenes.h"
 #include "cadinspect/util/parallel.h"
 
 namespace cadinspect {
@@ -20,25 +21,8 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
-struct PlacedMesh {
-  Mesh mesh;
-  Rigid3 world_from_part;
-  Material material = {};
-};
-
-Assembly MakeScene(std::vector<PlacedMesh> placed) {
-  Assembly assembly;
-  assembly.name = "scene";
-  for (std::size_t i = 0; i < placed.size(); ++i) {
-    Part part;
-    part.name = "part" + std::to_string(i);
-    part.mesh = std::make_shared<const Mesh>(std::move(placed[i].mesh));
-    part.world_from_part = placed[i].world_from_part;
-    part.material = placed[i].material;
-    assembly.AddPart(std::move(part));
-  }
-  return assembly;
-}
+using testing::MakeScene;
+using testing::PlacedMesh;
 
 Camera TestPinhole() { return Camera::Pinhole(320, 240, 300, 300, 159.5, 119.5); }
 
