@@ -33,7 +33,14 @@ class Database {
  public:
   Database(const std::filesystem::path& path, int flags) : path_(path.string()) {
     const int rc = sqlite3_open_v2(path_.c_str(), &db_, flags, nullptr);
-    if (rc != SQLITE_OK) Fail(rc, "cannot open");
+    if (rc != SQLITE_OK) {
+      // SQLite hands out a connection even when opening fails; the destructor does not run
+      // for a throwing constructor, so close it here (found by LeakSanitizer).
+      const std::string message = db_ != nullptr ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+      sqlite3_close_v2(db_);
+      db_ = nullptr;
+      Throw(rc, "cannot open", message);
+    }
     sqlite3_busy_timeout(db_, 5000);  // wait for another writer rather than fail at once
     sqlite3_extended_result_codes(db_, 1);
   }
@@ -49,7 +56,10 @@ class Database {
   }
 
   [[noreturn]] void Fail(int rc, const std::string& what) const {
-    const std::string message = db_ != nullptr ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+    Throw(rc, what, db_ != nullptr ? sqlite3_errmsg(db_) : sqlite3_errstr(rc));
+  }
+
+  [[noreturn]] void Throw(int rc, const std::string& what, const std::string& message) const {
     if ((rc & 0xff) == SQLITE_NOTADB) throw InputError(path_, "", "a SQLite database (" + message + ")");
     throw RuntimeError(path_ + ": history database: " + what + ": " + message);
   }
