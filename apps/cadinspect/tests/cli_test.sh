@@ -3,11 +3,7 @@
 # 2 bad usage or input), one-line errors naming the file and key, and the commands'
 # outputs. Usage: cli_test.sh PATH_TO_CADINSPECT
 set -u
-bin=$1
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-passed=0
-failed=0
+source "$(dirname "$0")/harness.sh" "$@"
 
 check() {  # check NAME EXPECTED_RC STDERR_PATTERN -- command...
   local name=$1 expected=$2 pattern=$3
@@ -15,15 +11,15 @@ check() {  # check NAME EXPECTED_RC STDERR_PATTERN -- command...
   "$@" > "$work/out" 2> "$work/err"
   local rc=$?
   if [ "$rc" -ne "$expected" ]; then
-    echo "FAIL $name: exit $rc, expected $expected"; sed 's/^/  | /' "$work/err" | head -5; failed=$((failed + 1)); return
+    fail "$name: exit $rc, expected $expected"; sed 's/^/  | /' "$work/err" | head -5; return
   fi
   if [ -n "$pattern" ] && ! grep -Eq -- "$pattern" "$work/err" "$work/out"; then
-    echo "FAIL $name: output lacks /$pattern/"; sed 's/^/  | /' "$work/err" | head -5; failed=$((failed + 1)); return
+    fail "$name: output lacks /$pattern/"; sed 's/^/  | /' "$work/err" | head -5; return
   fi
   if [ "$expected" -eq 2 ] && [ "$(wc -l < "$work/err")" -ne 1 ]; then
-    echo "FAIL $name: an input error must be one line on stderr"; cat "$work/err"; failed=$((failed + 1)); return
+    fail "$name: an input error must be one line on stderr"; cat "$work/err"; return
   fi
-  echo "ok   $name"; passed=$((passed + 1))
+  pass "$name"
 }
 
 check version 0 '^cadinspect [0-9]+\.[0-9]+' -- "$bin" version
@@ -39,7 +35,7 @@ check unknown-option 2 'cadinspect' -- "$bin" simulate --sample 1 --out "$work/x
 # simulate, then info and render on what it wrote
 check simulate 0 'wrote' -- "$bin" simulate --sample 3 --orbit 2 --defect bolt_1:missing --random-misplaced 1 --out "$work/ds"
 for f in assembly.json views.json truth.json images/v00.png images/v01.png; do
-  if [ -f "$work/ds/$f" ]; then echo "ok   simulate wrote $f"; passed=$((passed + 1)); else echo "FAIL simulate did not write $f"; failed=$((failed + 1)); fi
+  if [ -f "$work/ds/$f" ]; then pass "simulate wrote $f"; else fail "simulate did not write $f"; fi
 done
 check truth-has-defect 0 '"missing"' -- grep -A2 '"bolt_1"' "$work/ds/truth.json"
 check simulate-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" simulate --sample 3 --orbit 1 --out "$work/ds"
@@ -49,7 +45,7 @@ check info-assembly 0 'base_plate' -- "$bin" info "$work/ds/assembly.json"
 check info-mesh 0 '12 triangles|triangles' -- "$bin" info "$work/ds/meshes/base_plate.stl"
 check render 0 'rendered 1 view' -- "$bin" render "$work/ds" --out "$work/render" --hide bolt_2
 for f in v00_shaded.png v00_depth.npy v00_depth.png v00_part_id.npy v00_part_id.png v00_triangle_id.npy v00_normal.npy; do
-  if [ -s "$work/render/$f" ]; then echo "ok   render wrote $f"; passed=$((passed + 1)); else echo "FAIL render did not write $f"; failed=$((failed + 1)); fi
+  if [ -s "$work/render/$f" ]; then pass "render wrote $f"; else fail "render did not write $f"; fi
 done
 check render-unknown-part 2 'hide.*no part named' -- "$bin" render "$work/ds" --out "$work/render2" --hide nope
 check simulate-bad-defect 2 'defect' -- "$bin" simulate --sample 3 --defect nope:missing --out "$work/ds3"
@@ -72,5 +68,4 @@ else
   echo "skip info-step: $shared/data/cad not found"
 fi
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish

@@ -5,13 +5,7 @@
 # and the history database holds the run. Fails (does not skip) without Chromium:
 # scripts/setup-deps.sh installs it. Usage: report_chromium_test.sh PATH_TO_CADINSPECT
 set -u
-bin=$1
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-passed=0
-failed=0
-pass() { echo "ok   $1"; passed=$((passed + 1)); }
-fail() { echo "FAIL $1"; failed=$((failed + 1)); }
+source "$(dirname "$0")/harness.sh" "$@"
 
 chromium=${CADINSPECT_CHROMIUM:-$(command -v chromium || command -v chromium-browser || true)}
 if [ -z "$chromium" ]; then
@@ -81,5 +75,4 @@ else
   echo "skip history check: no sqlite3 shell"
 fi
 
-echo "$passed passed, $failed failed"
-[ "$failed" -eq 0 ]
+finish
