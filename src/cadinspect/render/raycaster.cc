@@ -246,59 +246,51 @@ void FillRay(const Ray3& ray, const RayQuery& query, unsigned mask, RTCRay* out)
 
 }  // namespace
 
-std::vector<RayHit> Raycaster::Cast(std::span<const Ray3> rays_in_world,
-                                    const RayQuery& query) const {
+// Runs per_ray(i, context, ray_mask) for every ray, in parallel chunks, each chunk with
+// its own intersection context prepared for the query's visibility.
+template <typename PerRay>
+void Raycaster::ForEachRay(std::size_t count, const RayQuery& query, const PerRay& per_ray) const {
   query.Check();
   std::vector<std::uint8_t> visible;
   const bool all_visible = PartVisibility(query.hidden_parts, query.only_parts, &visible);
+  tbb::parallel_for(tbb::blocked_range<std::size_t>(0, count, kSparseChunk),
+                    [&](const tbb::blocked_range<std::size_t>& range) {
+                      const internal::FlushDenormalsScope flush_denormals;
+                      internal::PartFilterContext context;
+                      unsigned ray_mask = 0;
+                      PrepareContext(visible, all_visible, /*coherent=*/false, &context, &ray_mask);
+                      for (std::size_t i = range.begin(); i != range.end(); ++i) per_ray(i, &context, ray_mask);
+                    });
+}
+
+std::vector<RayHit> Raycaster::Cast(std::span<const Ray3> rays_in_world, const RayQuery& query) const {
   std::vector<RayHit> hits(rays_in_world.size());
-  tbb::parallel_for(
-      tbb::blocked_range<std::size_t>(0, rays_in_world.size(), kSparseChunk),
-      [&](const tbb::blocked_range<std::size_t>& range) {
-        const internal::FlushDenormalsScope flush_denormals;
-        internal::PartFilterContext context;
-        unsigned ray_mask = 0;
-        PrepareContext(visible, all_visible, /*coherent=*/false, &context, &ray_mask);
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-          RTCRayHit ray_hit;
-          FillRay(rays_in_world[i], query, ray_mask, &ray_hit.ray);
-          ray_hit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-          ray_hit.hit.primID = RTC_INVALID_GEOMETRY_ID;
-          ray_hit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
-          rtcIntersect1(scene_, &context.context, &ray_hit);
-          if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) continue;
-          RayHit& hit = hits[i];
-          hit.distance = ray_hit.ray.tfar;
-          hit.part = static_cast<int>(ray_hit.hit.geomID);
-          hit.triangle = static_cast<int>(ray_hit.hit.primID);
-          const PartData& part = parts_[hit.part];
-          hit.normal_in_world = part.world_from_part_rotation * part.face_normals[hit.triangle];
-        }
-      });
+  ForEachRay(rays_in_world.size(), query, [&](std::size_t i, internal::PartFilterContext* context, unsigned ray_mask) {
+    RTCRayHit ray_hit;
+    FillRay(rays_in_world[i], query, ray_mask, &ray_hit.ray);
+    ray_hit.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    ray_hit.hit.primID = RTC_INVALID_GEOMETRY_ID;
+    ray_hit.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+    rtcIntersect1(scene_, &context->context, &ray_hit);
+    if (ray_hit.hit.geomID == RTC_INVALID_GEOMETRY_ID) return;
+    RayHit& hit = hits[i];
+    hit.distance = ray_hit.ray.tfar;
+    hit.part = static_cast<int>(ray_hit.hit.geomID);
+    hit.triangle = static_cast<int>(ray_hit.hit.primID);
+    const PartData& part = parts_[hit.part];
+    hit.normal_in_world = part.world_from_part_rotation * part.face_normals[hit.triangle];
+  });
   return hits;
 }
 
-std::vector<std::uint8_t> Raycaster::Occluded(std::span<const Ray3> rays_in_world,
-                                              const RayQuery& query) const {
-  query.Check();
-  std::vector<std::uint8_t> visible;
-  const bool all_visible = PartVisibility(query.hidden_parts, query.only_parts, &visible);
+std::vector<std::uint8_t> Raycaster::Occluded(std::span<const Ray3> rays_in_world, const RayQuery& query) const {
   std::vector<std::uint8_t> occluded(rays_in_world.size(), 0);
-  tbb::parallel_for(
-      tbb::blocked_range<std::size_t>(0, rays_in_world.size(), kSparseChunk),
-      [&](const tbb::blocked_range<std::size_t>& range) {
-        const internal::FlushDenormalsScope flush_denormals;
-        internal::PartFilterContext context;
-        unsigned ray_mask = 0;
-        PrepareContext(visible, all_visible, /*coherent=*/false, &context, &ray_mask);
-        for (std::size_t i = range.begin(); i != range.end(); ++i) {
-          RTCRay shadow;
-          FillRay(rays_in_world[i], query, ray_mask, &shadow);
-          rtcOccluded1(scene_, &context.context, &shadow);
-          // Embree sets tfar to -inf on a hit.
-          occluded[i] = shadow.tfar < 0.0f ? 1 : 0;
-        }
-      });
+  ForEachRay(rays_in_world.size(), query, [&](std::size_t i, internal::PartFilterContext* context, unsigned ray_mask) {
+    RTCRay shadow;
+    FillRay(rays_in_world[i], query, ray_mask, &shadow);
+    rtcOccluded1(scene_, &context->context, &shadow);
+    occluded[i] = shadow.tfar < 0.0f ? 1 : 0;  // Embree sets tfar to -inf on a hit
+  });
   return occluded;
 }
 

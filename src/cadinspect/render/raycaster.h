@@ -147,6 +147,9 @@ class Raycaster {
                       internal::PartFilterContext* context, unsigned* ray_mask) const;
 
  private:
+  template <typename PerRay>
+  void ForEachRay(std::size_t count, const RayQuery& query, const PerRay& per_ray) const;
+
   struct PartData {
     std::shared_ptr<const Mesh> mesh;  // keeps the shared index buffer alive
     const Eigen::Vector3f* face_normals = nullptr;
