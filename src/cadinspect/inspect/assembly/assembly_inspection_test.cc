@@ -18,7 +18,7 @@ struct SweepRun {
 };
 
 SweepRun InspectSimulated(const Assembly& nominal, const std::vector<PartDefect>& defects, double tracking_error_px,
-                     std::uint64_t seed) {
+                     std::uint64_t seed, const AssemblyInspectionOptions& options = {}) {
   const TrueScene scene = MakeTrueScene(nominal, defects);
   OrbitOptions orbit;
   orbit.count = 3;
@@ -28,7 +28,7 @@ SweepRun InspectSimulated(const Assembly& nominal, const std::vector<PartDefect>
   station.tracking_error_px = tracking_error_px;
   station.camera.blur_sigma_px = 0.6;
   const SimulatedViews simulated = SimulateViews(nominal, scene, planned, station);
-  const AssemblyInspector inspector(nominal);
+  const AssemblyInspector inspector(nominal, options);
   SweepRun run;
   run.options = inspector.options();
   run.result.dataset = nominal.name;
@@ -138,6 +138,25 @@ TEST_F(SweepTest, DISABLED_SubtleDefectsAreDetected) {
   ExpectAllDetected(wrong);
   ExpectAllDetected(moved);
   ExpectAllDetected(TurnedAsymmetric(Elements(), "10"));
+}
+
+// --expected-contrast: edgelets that show no edge in the CAD rendered at the pose (a crease
+// between faces of one shade) are not considered, so conform elements of the simulated
+// station, whose lighting is the renderer's, match nearly all that is left.
+TEST_F(SweepTest, ExpectedContrastLeavesOutEdgeletsTheCadCannotShow) {
+  AssemblyInspectionOptions with;
+  with.expected_contrast = true;
+  const SweepRun plain = InspectSimulated(nominal_, {}, 1.5, 5);
+  const SweepRun checked = InspectSimulated(nominal_, {}, 1.5, 5, with);
+  for (std::size_t e = 0; e < plain.result.elements.size(); ++e) {
+    const ElementResult& a = plain.result.elements[e];
+    const ElementResult& b = checked.result.elements[e];
+    EXPECT_GT(b.matched_ratio, a.matched_ratio) << b.name;
+    EXPECT_GE(b.matched_ratio, 0.8) << Describe(b);
+    int low_contrast = 0;
+    for (const ElementView& view : b.views) low_contrast += view.low_contrast;
+    EXPECT_GT(low_contrast, 0) << b.name;
+  }
 }
 
 TEST(FusionTest, PoolsViewsByConsideredEdgelets) {
