@@ -41,6 +41,12 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(CLI11 QUIET)
+# GLPK (ILP optimum of the view planner's set cover) ships no CMake package.
+find_path(GLPK_INCLUDE_DIR glpk.h REQUIRED)
+find_library(GLPK_LIBRARY glpk REQUIRED)
+add_library(GLPK::glpk UNKNOWN IMPORTED)
+set_target_properties(GLPK::glpk PROPERTIES IMPORTED_LOCATION ${GLPK_LIBRARY}
+                      INTERFACE_INCLUDE_DIRECTORIES ${GLPK_INCLUDE_DIR})
 
 include(cmake/CadinspectModule.cmake)
 

@@ -19,6 +19,7 @@ cadinspect_module(render DEPS cadinspect_camera embree TBB::tbb opencv_core open
 cadinspect_module(io DEPS cadinspect_render opencv_imgcodecs)
 cadinspect_module(sim DEPS cadinspect_io)
 cadinspect_module(compare DEPS cadinspect_render opencv_imgproc TEST_DEPS cadinspect_sim)
+cadinspect_module(plan DEPS cadinspect_compare cadinspect_io GLPK::glpk TBB::tbb TEST_DEPS cadinspect_sim)
 cadinspect_module(localize DEPS cadinspect_compare TEST_DEPS cadinspect_sim)
 cadinspect_module(inspect_assembly FOLDER inspect/assembly DEPS cadinspect_localize cadinspect_io TEST_DEPS cadinspect_sim)
 cadinspect_module(eval DEPS cadinspect_util)

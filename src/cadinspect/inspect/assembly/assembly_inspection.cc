@@ -28,7 +28,7 @@ void AssemblyInspectionOptions::Check() const {
   filter.Check();
   shape.Check();
   refine.Check();
-  if (!(edgelet_spacing_px >= 0)) throw InputError("<options>", "edgelet_spacing_px", "expected >= 0");
+  ViewEdgelets().Check();
   if (!(matched_th >= 0 && matched_th <= 1)) throw InputError("<options>", "matched_th", "expected 0..1");
   if (!(similarity_th >= 0 && similarity_th <= 1)) throw InputError("<options>", "similarity_th", "expected 0..1");
   if (min_considered < 3) throw InputError("<options>", "min_considered", "expected >= 3");
@@ -48,27 +48,8 @@ AssemblyInspector::AssemblyInspector(const Assembly& nominal, const AssemblyInsp
 std::vector<Edgelet> AssemblyInspector::ViewEdgelets(int part_index, const Camera& camera,
                                                      const Rigid3& cam_from_world) const {
   const Part& part = assembly_.parts[static_cast<std::size_t>(part_index)];
-  const EdgeletModel& model = *models_[static_cast<std::size_t>(part_index)];
-  std::vector<Edgelet> all = model.static_edgelets;
-  const Rigid3 part_from_cam = (cam_from_world * part.world_from_part).Inverse();
-  if (options_.silhouettes) {
-    const bool orthographic = camera.model() == CameraModel::kTelecentric;
-    const Eigen::Vector3d viewer = orthographic ? part_from_cam.Rotate(Eigen::Vector3d::UnitZ())
-                                                : part_from_cam.translation();
-    for (const Edgelet& e : SilhouetteEdgelets(model, *part.mesh, viewer, orthographic)) all.push_back(e);
-  }
-  if (options_.edgelet_spacing_px <= 0 || all.empty()) return all;
-  // Pixels per millimetre at the part's centre.
-  const Eigen::Vector3d centre_in_cam = cam_from_world * (part.world_from_part * part.mesh->bounding_box().center());
-  double px_per_mm = camera.fx();
-  if (camera.model() == CameraModel::kPinhole) px_per_mm = camera.fx() / std::max(1.0, centre_in_cam.z());
-  const double spacing_px = model.options.spacing_mm * px_per_mm;
-  const int stride = std::max(1, static_cast<int>(std::floor(options_.edgelet_spacing_px / spacing_px)));
-  if (stride == 1) return all;
-  std::vector<Edgelet> thinned;
-  thinned.reserve(all.size() / static_cast<std::size_t>(stride) + 1);
-  for (std::size_t i = 0; i < all.size(); i += static_cast<std::size_t>(stride)) thinned.push_back(all[i]);
-  return thinned;
+  return SelectViewEdgelets(*models_[static_cast<std::size_t>(part_index)], *part.mesh, part.world_from_part, camera,
+                            cam_from_world, options_.ViewEdgelets());
 }
 
 ElementView AssemblyInspector::InspectElement(int part_index, const std::string& view_id, const ImageEdges& edges,

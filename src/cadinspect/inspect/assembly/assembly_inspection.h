@@ -30,6 +30,7 @@
 #include "cadinspect/compare/edgelet_matching.h"
 #include "cadinspect/compare/image_edges.h"
 #include "cadinspect/compare/shape_context.h"
+#include "cadinspect/compare/view_edgelets.h"
 #include "cadinspect/geometry/assembly.h"
 #include "cadinspect/geometry/edgelets.h"
 #include "cadinspect/io/dataset.h"
@@ -55,6 +56,8 @@ struct AssemblyInspectionOptions {
   int min_considered = 20;            // fewer considered edgelets in a view: uninspectable there
   bool expected_contrast = false;     // consider only edgelets that show an edge in the CAD rendered at the pose
   double expected_contrast_search_px = 2.0;  // how near that rendered edge must be
+
+  ViewEdgeletOptions ViewEdgelets() const { return {edgelet_spacing_px, silhouettes}; }
 
   void Check() const;
 };
