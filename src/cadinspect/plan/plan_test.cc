@@ -4,6 +4,7 @@
 #include <numbers>
 
 #include "cadinspect/geometry/primitives.h"
+#include "cadinspect/plan/plan_json.h"
 #include "cadinspect/plan/planner.h"
 #include "cadinspect/sim/sample_models.h"
 #include "cadinspect/sim/station.h"
@@ -251,6 +252,60 @@ TEST(PlannerTest, AnElementWithNoEdgesLeftIsNotInspectable) {
   EXPECT_FALSE(plan.elements[0].inspectable);
   EXPECT_FALSE(plan.elements[0].reason.empty());
   EXPECT_TRUE(plan.views.empty());
+}
+
+TEST(PlanJsonTest, ViewsRoundTripAndBadInputNamesTheKey) {
+  SampleAssemblyOptions sample;
+  sample.seed = 2;
+  sample.elements = 4;
+  const Assembly a = MakeSampleAssembly(sample);
+  const PlanOptions options;
+  const PlanResult plan = PlanInspection(a, PlanCamera(), options);
+  ASSERT_FALSE(plan.views.empty());
+  const Json json = PlanToJson(plan, options);
+  EXPECT_EQ(json["format"], kPlanFormat);
+  EXPECT_EQ(json["views"].size(), plan.views.size());
+  EXPECT_EQ(json["elements"].size(), plan.elements.size());
+  EXPECT_EQ(json["path"]["order"].size(), plan.views.size());
+  const ViewSet views = ParsePlanViews(JsonNode::Parse(json.dump(), "plan.json"));
+  ASSERT_EQ(views.views.size(), plan.views.size());
+  const Camera& camera = views.cameras.at("inspection");
+  EXPECT_EQ(camera.width(), PlanCamera().width());
+  EXPECT_DOUBLE_EQ(camera.fx(), PlanCamera().fx());
+  for (std::size_t v = 0; v < plan.views.size(); ++v) {
+    EXPECT_EQ(views.views[v].id, plan.views[v].id);
+    EXPECT_EQ(views.views[v].image, "images/" + plan.views[v].id + ".png");
+    EXPECT_TRUE(views.views[v].cam_from_world.matrix().isApprox(plan.views[v].cam_from_world.matrix(), 1e-9));
+  }
+  // Every element served by a view lists that view.
+  for (const auto& [name, element] : json["elements"].items())
+    for (const auto& id : element["views"]) {
+      bool listed = false;
+      for (const auto& view : json["views"])
+        if (view["id"] == id)
+          for (const auto& s : view["serves"]) listed |= s["element"] == name;
+      EXPECT_TRUE(listed) << name << " " << id;
+    }
+  auto error_of = [](const Json& j) {
+    try {
+      ParsePlanViews(JsonNode::Parse(j.dump(), "plan.json"));
+    } catch (const InputError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  Json bad = json;
+  bad["format"] = "cadinspect.views/1";
+  EXPECT_NE(error_of(bad).find("format"), std::string::npos) << error_of(bad);
+  bad = json;
+  bad["views"][0]["id"] = "../x";
+  EXPECT_NE(error_of(bad).find("views[0].id"), std::string::npos) << error_of(bad);
+  bad = json;
+  bad["views"][1]["id"] = json["views"][0]["id"];
+  EXPECT_NE(error_of(bad).find("unique"), std::string::npos) << error_of(bad);
+  bad = json;
+  bad["views"][0]["cam_from_world"][0] = 2.0;
+  EXPECT_NE(error_of(bad).find("cam_from_world"), std::string::npos) << error_of(bad);
 }
 
 }  // namespace
