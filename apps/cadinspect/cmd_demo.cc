@@ -1,5 +1,6 @@
 // The demo: the whole chain on the embedded sample. It builds the procedural sample
-// assembly, gives the true scene a missing, a misplaced and a wrong part, simulates the
+// assembly, plans the inspection's viewpoints and robot path from the CAD (plan.json,
+// plan.html), gives the true scene a missing, a misplaced and a wrong part, simulates the
 // station (a camera on a robot arm that misses its commanded poses by 1-2 cm), writes the dataset
 // folder, reads it back as any recorded dataset, inspects it (assembly conformity),
 // scores the decisions against the truth, and writes the edgelet drawings, side-by-side
@@ -15,6 +16,9 @@
 #include "cadinspect/inspect/assembly/assembly_inspection.h"
 #include "cadinspect/inspect/assembly/result_json.h"
 #include "cadinspect/io/dataset.h"
+#include "cadinspect/plan/plan_json.h"
+#include "cadinspect/plan/planner.h"
+#include "cadinspect/report/plan_report.h"
 #include "cadinspect/report/overlay.h"
 #include "cadinspect/report/report_html.h"
 #include "cadinspect/io/image_io.h"
@@ -30,13 +34,14 @@ Action RegisterDemo(CLI::App& app) {
   struct Options {
     std::string out = "demo-out";
     std::uint64_t seed = 1;
-    int views = 4;
+    int views = 0;
     bool overwrite = false;
   };
   auto o = std::make_shared<Options>();
   app.add_option("--out", o->out, "output folder")->capture_default_str();
   app.add_option("--seed", o->seed, "sample and defect seed")->capture_default_str();
-  app.add_option("--views", o->views, "number of views")->capture_default_str();
+  app.add_option("--views", o->views, "0: the planned views; N > 0: an orbit of N hand-placed views instead")
+      ->capture_default_str();
   app.add_flag("--overwrite", o->overwrite, "replace the files of an existing output folder");
   return [o]() {
     namespace fs = std::filesystem;
@@ -49,9 +54,26 @@ Action RegisterDemo(CLI::App& app) {
     RandomDefectOptions defect_options;
     defect_options.seed = o->seed;
     const TrueScene scene = MakeTrueScene(nominal, MakeRandomDefects(nominal, defect_options));
-    OrbitOptions orbit;
-    orbit.count = o->views;
-    const ViewSet planned = MakeOrbitViews(nominal, DefaultInspectionCamera(), orbit);
+    ViewSet planned;
+    if (o->views > 0) {
+      OrbitOptions orbit;
+      orbit.count = o->views;
+      planned = MakeOrbitViews(nominal, DefaultInspectionCamera(), orbit);
+    } else {
+      // Where to look, from the CAD alone (paper 000 §5).
+      const PlanOptions plan_options;
+      const PlanResult plan = PlanInspection(nominal, DefaultInspectionCamera(), plan_options);
+      WriteJsonFile(out / "plan.json", PlanToJson(plan, plan_options));
+      WritePlanReport(out / "plan.html", plan, nominal);
+      std::cout << std::fixed << std::setprecision(1) << "  plan: " << plan.views.size() << " views for "
+                << plan.elements.size() << " elements (" << plan_options.views_per_element << " good views each";
+      if (plan.ilp_views) std::cout << "; ILP optimum " << *plan.ilp_views;
+      std::cout << "), path " << plan.path.length_mm << " mm, cycle " << plan.path.cycle_time_s << " s at "
+                << plan_options.path.speed_mm_s << " mm/s\n";
+      for (const ElementPlan& e : plan.elements)
+        if (!e.inspectable) std::cout << "  plan: " << e.name << " cannot be inspected from any view: " << e.reason << "\n";
+      planned = plan.ToViewSet();
+    }
     StationOptions station;
     station.seed = o->seed;
     // The camera rides on the simulated robot: the images are taken where the arm really
@@ -142,7 +164,7 @@ Action RegisterDemo(CLI::App& app) {
               << confusion.Specificity() << "\n";
     WriteJsonFile(out / "summary.json", summary);
     std::cout << "report: " << (out / "report.html").string() << "\n";
-    std::cout << "wrote " << dataset_folder.string() << " (dataset), result.json, edgelets_*.png (matched green, "
+    std::cout << "wrote " << dataset_folder.string() << " (dataset), plan.json and plan.html (the views), result.json, edgelets_*.png (matched green, "
               << "unmatched red, not considered grey), compare_*.png (captured | nominal render | difference), "
               << "summary.json\n";
     return 0;

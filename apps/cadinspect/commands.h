@@ -18,5 +18,6 @@ Action RegisterSimulate(CLI::App& app);
 Action RegisterDemo(CLI::App& app);
 Action RegisterInspect(CLI::App& app);
 Action RegisterEvaluate(CLI::App& app);
+Action RegisterPlan(CLI::App& app);
 
 }  // namespace cadinspect::app

@@ -3,6 +3,7 @@
 #include <filesystem>
 
 #include "cadinspect/io/assembly_json.h"
+#include "cadinspect/plan/plan_json.h"
 #include "cadinspect/util/error.h"
 
 namespace cadinspect::app {
@@ -15,6 +16,7 @@ void SceneOptions::Add(CLI::App& app, bool assembly_positional) {
   app.add_option("--sample", sample_seed, "use the procedural sample assembly of this seed instead");
   app.add_option("--elements", sample_elements, "inspected elements of the sample")->capture_default_str();
   app.add_option("--views", views, "views.json with cameras and poses (default: an orbit of generated views)");
+  app.add_option("--plan", plan, "plan.json of `cadinspect plan`: use its views");
   app.add_option("--orbit", orbit, "number of generated views around the assembly")->capture_default_str();
   app.add_option("--elevation", elevation_deg, "elevation of generated views, degrees")->capture_default_str();
 }
@@ -32,6 +34,8 @@ Assembly SceneOptions::LoadAssembly() const {
 }
 
 ViewSet SceneOptions::LoadViews(const Assembly& loaded) const {
+  if (!views.empty() && !plan.empty()) throw InputError("<options>", "--views/--plan", "expected at most one of them");
+  if (!plan.empty()) return ReadPlanViews(plan);
   if (!views.empty()) return ReadViewsJson(views);
   const std::filesystem::path folder(assembly);
   if (!assembly.empty() && std::filesystem::is_directory(folder) && std::filesystem::exists(folder / "views.json"))

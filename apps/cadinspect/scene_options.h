@@ -19,6 +19,7 @@ struct SceneOptions {
   long long sample_seed = -1;     // >= 0: the procedural sample of this seed
   int sample_elements = 8;
   std::string views;              // views.json (cameras and poses)
+  std::string plan;               // plan.json (cadinspect plan): its views
   int orbit = 4;                  // generated views when no views.json
   double elevation_deg = 55;
 

@@ -23,4 +23,4 @@ cadinspect_module(plan DEPS cadinspect_compare cadinspect_io GLPK::glpk TBB::tbb
 cadinspect_module(localize DEPS cadinspect_compare TEST_DEPS cadinspect_sim)
 cadinspect_module(inspect_assembly FOLDER inspect/assembly DEPS cadinspect_localize cadinspect_io TEST_DEPS cadinspect_sim)
 cadinspect_module(eval DEPS cadinspect_util)
-cadinspect_module(report DEPS cadinspect_inspect_assembly cadinspect_eval SQLite::SQLite3 TEST_DEPS cadinspect_sim)
+cadinspect_module(report DEPS cadinspect_inspect_assembly cadinspect_eval cadinspect_plan SQLite::SQLite3 TEST_DEPS cadinspect_sim)

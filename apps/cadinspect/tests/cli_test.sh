@@ -25,7 +25,7 @@ check() {  # check NAME EXPECTED_RC STDERR_PATTERN -- command...
 check version 0 '^cadinspect [0-9]+\.[0-9]+' -- "$bin" version
 check help 0 'simulate' -- "$bin" help
 check help-command 0 '--out' -- "$bin" help render
-for command in info render simulate demo; do
+for command in info render simulate plan demo; do
   check "$command --help" 0 'Usage|OPTIONS|Options' -- "$bin" "$command" --help
 done
 check no-command 2 'Commands|Subcommands|SUBCOMMANDS' -- "$bin"
@@ -60,6 +60,26 @@ printf '{"format": "cadinspect.views/1", "cameras": ' > "$work/bad/views.json"
 check bad-json 2 'views.json: .*not valid JSON' -- "$bin" info "$work/bad"
 check missing-file 2 'nothing.json' -- "$bin" info "$work/nothing.json"
 check step-missing 2 'nope.stp' -- "$bin" info "$work/nope.stp"
+
+# plan, then simulate from the plan
+check plan 0 'wrote .*plan.json' -- "$bin" plan "$work/ds/assembly.json" --camera "$work/ds/views.json" --out "$work/plan.json"
+for f in plan.json plan.html; do
+  if [ -s "$work/$f" ]; then pass "plan wrote $f"; else fail "plan did not write $f"; fi
+done
+check plan-format 0 '"cadinspect.plan/1"' -- grep '"format"' "$work/plan.json"
+check plan-refuses-overwrite 2 'plan.json.*--overwrite' -- "$bin" plan "$work/ds/assembly.json" --out "$work/plan.json"
+check plan-bad-weights 2 'w_visibility' -- "$bin" plan "$work/ds/assembly.json" --out "$work/plan2.json" --weights 0.5 0.5 0.5
+check plan-bad-step 2 'longitude' -- "$bin" plan "$work/ds/assembly.json" --out "$work/plan2.json" --longitude-step 0
+check plan-not-json 2 'out.*json' -- "$bin" plan "$work/ds/assembly.json" --out "$work/plan.txt"
+printf '{"model": "pinhole", "width": 640}' > "$work/camera.json"
+check plan-bad-camera 2 'camera.json' -- "$bin" plan "$work/ds/assembly.json" --camera "$work/camera.json" --out "$work/plan3.json"
+check simulate-plan 0 'wrote' -- "$bin" simulate --assembly "$work/ds/assembly.json" --plan "$work/plan.json" --out "$work/ds_plan"
+views=$(grep -c '"cam_from_world"' "$work/plan.json")
+images=$(ls "$work/ds_plan/images" | wc -l)
+if [ "$views" -eq "$images" ] && [ "$images" -gt 0 ]; then pass "simulate --plan: one image per planned view ($images)"
+else fail "simulate --plan: $images images for $views planned views"; fi
+sed -i 's/"cadinspect.plan\/1"/"cadinspect.plan\/9"/' "$work/plan.json"
+check simulate-bad-plan 2 'plan.json.*format' -- "$bin" simulate --assembly "$work/ds/assembly.json" --plan "$work/plan.json" --out "$work/ds_plan2"
 
 shared=${CADINSPECT_SHARED_DIR:-$(dirname "$0")/../../../../shared}
 if [ -f "$shared/data/cad/as1-oc-214.stp" ]; then
