@@ -1,7 +1,8 @@
 // The demo: the whole chain on the embedded sample. It builds the procedural sample
 // assembly, plans the inspection's viewpoints and robot path from the CAD (plan.json,
 // plan.html), gives the true scene a missing, a misplaced and a wrong part, simulates the
-// station (a camera on a robot arm that misses its commanded poses by 1-2 cm), writes the dataset
+// station (a camera on a robot arm that misses its commanded poses by 1-2 cm, and a
+// tracking camera that localises where it really went to about 1.5 px), writes the dataset
 // folder, reads it back as any recorded dataset, inspects it (assembly conformity),
 // scores the decisions against the truth, and writes the edgelet drawings, side-by-side
 // comparison images and a summary.
@@ -77,8 +78,9 @@ Action RegisterDemo(CLI::App& app) {
     StationOptions station;
     station.seed = o->seed;
     // The camera rides on the simulated robot: the images are taken where the arm really
-    // went (9-22 mm from the commanded pose), the believed pose is the commanded one.
-    station.pose_source = PoseSource::kRobot;
+    // went (9-22 mm from the commanded pose); as on the paper's platform a tracking camera
+    // localises it, so the believed pose is the real one with a tracking error (1.5 px).
+    station.pose_source = PoseSource::kRobotTracked;
     station.camera.blur_sigma_px = 0.6;
     station.camera.vignetting = 0.15;
     const SimulatedViews simulated = SimulateViews(nominal, scene, planned, station);
@@ -125,16 +127,18 @@ Action RegisterDemo(CLI::App& app) {
                                   {"assembly_pixels", cv::countNonZero(nominal_render.part_id >= 0)},
                                   {"mean_abs_difference", mean_difference},
                                   {"believed_pose_error_px", error_px}});
-      std::cout << std::fixed << std::setprecision(2) << "  " << view.id << ": commanded pose " << error_px
-                << " px off the real one; mean |captured - nominal render| " << mean_difference << " grey levels\n";
+      const int planned_index = planned.FindView(view.id);
+      const double missed_mm = (dataset.truth->cam_from_world.at(view.id).Inverse().translation() -
+                                planned.views[static_cast<std::size_t>(planned_index)].cam_from_world.Inverse().translation())
+                                   .norm();
+      std::cout << std::fixed << std::setprecision(2) << "  " << view.id << ": the arm missed its commanded pose by "
+                << missed_mm << " mm; tracked pose " << error_px << " px off the real one; mean |captured - nominal render| "
+                << mean_difference << " grey levels\n";
     }
     // Inspect the dataset as a recorded one, and score the decisions against the truth.
-    // The believed poses are a robot's commands, some tens of pixels off: refine coarse
-    // to fine, and allow corrections of the size of the arm's error.
-    AssemblyInspectionOptions inspection;
-    inspection.refine.pyramid_levels = 4;
-    inspection.refine.max_translation_mm = 40;
-    inspection.refine.max_rotation_deg = 5;
+    // The believed poses are tracked, a pixel or two off: the inspection's defaults
+    // refine them on the context's edges.
+    const AssemblyInspectionOptions inspection;
     const AssemblyInspector inspector(dataset.assembly, inspection);
     const AssemblyInspectionResult result = inspector.InspectDataset(dataset);
     WriteJsonFile(out / "result.json", ResultToJson(result, inspector.options()));

@@ -16,7 +16,7 @@ Action RegisterSimulate(CLI::App& app) {
     std::vector<std::string> defects;
     int random_missing = 0, random_misplaced = 0, random_wrong = 0;
     std::uint64_t seed = 1;
-    bool robot = false;
+    bool robot = false, robot_tracked = false;
     double tracking_error_px = 1.5;
     double noise = 0.01, blur = 0.6, vignetting = 0.15;
     bool overwrite = false;
@@ -32,6 +32,8 @@ Action RegisterSimulate(CLI::App& app) {
   app.add_option("--random-wrong", o->random_wrong, "random wrong parts")->capture_default_str();
   app.add_option("--seed", o->seed, "seed of random defects, tracking errors and noise")->capture_default_str();
   app.add_flag("--robot", o->robot, "poses are commanded to the simulated robot (its error model) instead of tracked");
+  app.add_flag("--robot-tracked", o->robot_tracked,
+               "poses are commanded to the simulated robot, and the believed pose is the tracked real one");
   app.add_option("--tracking-error", o->tracking_error_px, "RMS reprojection error of believed poses, px")->capture_default_str();
   app.add_option("--noise", o->noise, "sensor noise sigma, grey 0..1")->capture_default_str();
   app.add_option("--blur", o->blur, "optical blur sigma, px")->capture_default_str();
@@ -57,7 +59,8 @@ Action RegisterSimulate(CLI::App& app) {
     station.camera.blur_sigma_px = o->blur;
     station.camera.vignetting = o->vignetting;
     station.tracking_error_px = o->tracking_error_px;
-    station.pose_source = o->robot ? PoseSource::kRobot : PoseSource::kTracking;
+    if (o->robot && o->robot_tracked) throw InputError("<options>", "--robot/--robot-tracked", "expected at most one");
+    station.pose_source = o->robot ? PoseSource::kRobot : o->robot_tracked ? PoseSource::kRobotTracked : PoseSource::kTracking;
     const SimulatedViews simulated = SimulateViews(nominal, scene, planned, station);
     WriteDataset(o->out, nominal, simulated.views, simulated.images, simulated.truth, o->overwrite);
     std::cout << "wrote " << o->out << ": " << simulated.views.views.size() << " views of " << nominal.name

@@ -68,8 +68,12 @@ TEST(CandidatesTest, TheWallBlocksTheViewsBehindIt) {
       if (x < 0) ++open_side_blocked;
     }
     // Low and straight behind the wall: the wall is in the way.
-    if (k.longitude_deg == 0 && k.colatitude_deg >= 70) EXPECT_FALSE(k.accessible);
-    if (k.longitude_deg == 180) EXPECT_TRUE(k.accessible);
+    if (k.longitude_deg == 0 && k.colatitude_deg >= 70) {
+      EXPECT_FALSE(k.accessible);
+    }
+    if (k.longitude_deg == 180) {
+      EXPECT_TRUE(k.accessible);
+    }
   }
   EXPECT_GT(blocked, 0);
   EXPECT_EQ(open_side_blocked, 0);

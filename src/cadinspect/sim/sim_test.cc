@@ -290,11 +290,13 @@ TEST(StationTest, SimulatedDatasetWrittenAndReadBackEqual) {
   OrbitOptions orbit;
   orbit.count = 3;
   const ViewSet planned = MakeOrbitViews(nominal, Camera::Pinhole(320, 240, 450, 450, 159.5, 119.5), orbit);
-  for (PoseSource source : {PoseSource::kTracking, PoseSource::kRobot}) {
+  for (PoseSource source : {PoseSource::kTracking, PoseSource::kRobot, PoseSource::kRobotTracked}) {
     StationOptions options;
     options.pose_source = source;
     const SimulatedViews simulated = SimulateViews(nominal, scene, planned, options);
-    const auto folder = dir.path() / (source == PoseSource::kRobot ? "robot" : "tracking");
+    const auto folder = dir.path() / (source == PoseSource::kRobot          ? "robot"
+                                      : source == PoseSource::kRobotTracked ? "robot_tracked"
+                                                                            : "tracking");
     WriteDataset(folder, nominal, simulated.views, simulated.images, simulated.truth, false);
     DatasetReadOptions read;
     read.read_truth = true;
@@ -312,6 +314,14 @@ TEST(StationTest, SimulatedDatasetWrittenAndReadBackEqual) {
       if (source == PoseSource::kTracking) {
         EXPECT_NEAR(dataset.truth->reprojection_error_px.at(view.id), options.tracking_error_px, 0.02);
         EXPECT_LT((exact.matrix() - planned.views[i].cam_from_world.matrix()).cwiseAbs().maxCoeff(), 1e-12);
+      } else if (source == PoseSource::kRobotTracked) {
+        // The arm missed the commanded pose by 9..22 mm; the believed pose is the tracked
+        // real one, off by the tracking error only.
+        EXPECT_NEAR(dataset.truth->reprojection_error_px.at(view.id), options.tracking_error_px, 0.02);
+        const double missed =
+            (exact.Inverse().translation() - planned.views[i].cam_from_world.Inverse().translation()).norm();
+        EXPECT_GE(missed, 9.0 - 1e-6);
+        EXPECT_LE(missed, 22.0 + 1e-6);
       } else {
         // believed = commanded; the camera really is 9..22 mm away from it.
         EXPECT_LT((view.cam_from_world.matrix() - planned.views[i].cam_from_world.matrix()).cwiseAbs().maxCoeff(), 1e-12);

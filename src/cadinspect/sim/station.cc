@@ -75,8 +75,8 @@ SimulatedViews SimulateViews(const Assembly& nominal, const TrueScene& scene, co
     View& view = out.views.views[i];
     const Camera& camera = planned.CameraOf(view);
     Rigid3 exact = view.cam_from_world;
+    if (options.pose_source != PoseSource::kTracking) exact = positioner.Reach(view.cam_from_world.Inverse()).Inverse();
     if (options.pose_source == PoseSource::kRobot) {
-      exact = positioner.Reach(view.cam_from_world.Inverse()).Inverse();
       // believed = commanded: view.cam_from_world stays.
     } else {
       view.cam_from_world = PerturbToReprojectionError(
@@ -87,7 +87,9 @@ SimulatedViews SimulateViews(const Assembly& nominal, const TrueScene& scene, co
         std::round(ReprojectionErrorPx(nominal, camera, view.cam_from_world, exact) * 1e4) / 1e4;
     out.images.push_back(cameras.at(view.camera)->Capture(exact, i));
   }
-  out.truth.extra["pose_source"] = options.pose_source == PoseSource::kRobot ? "robot" : "tracking";
+  out.truth.extra["pose_source"] = options.pose_source == PoseSource::kRobot          ? "robot"
+                                   : options.pose_source == PoseSource::kRobotTracked ? "robot, tracked"
+                                                                                      : "tracking";
   return out;
 }
 

@@ -19,6 +19,9 @@ namespace cadinspect {
 enum class PoseSource {
   kTracking,  // the camera is where the views say; the believed pose has a tracking error
   kRobot,     // the views are commanded to a SimPositioner; believed = commanded
+  // The paper's robotic platform: the arm misses its commanded pose (SimPositioner), a
+  // tracking camera localises where it really went (believed = real + tracking error).
+  kRobotTracked,
 };
 
 struct StationOptions {
