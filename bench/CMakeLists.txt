@@ -8,3 +8,7 @@ target_link_libraries(render_bench PRIVATE cadinspect_render)
 # Assembly inspection per view: 1920x1080, 10 elements (docs/BENCHMARKS.md).
 add_executable(inspect_bench inspect_bench.cc)
 target_link_libraries(inspect_bench PRIVATE cadinspect_inspect_assembly cadinspect_sim)
+
+# Viewpoint planning: 30 elements x 500 candidates (docs/BENCHMARKS.md).
+add_executable(plan_bench plan_bench.cc)
+target_link_libraries(plan_bench PRIVATE cadinspect_plan cadinspect_sim)
