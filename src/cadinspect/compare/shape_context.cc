@@ -150,9 +150,11 @@ ShapeComparison CompareShapes(const std::vector<Eigen::Vector2d>& a_in, const st
       double chi = 0;
       const double* x = &hr[static_cast<std::size_t>(i * bins)];
       const double* y = &hc[static_cast<std::size_t>(j * bins)];
+      // Branch-free so that it vectorises: an empty bin in both (s = 0) has d = 0 and adds
+      // 0 / tiny = 0; a non-empty bin's s >= 1 / (points - 1) is unchanged by the tiny.
       for (int k = 0; k < bins; ++k) {
-        const double s = x[k] + y[k];
-        if (s > 0) chi += (x[k] - y[k]) * (x[k] - y[k]) / s;
+        const double d = x[k] - y[k], s = x[k] + y[k];
+        chi += d * d / (s + 1e-300);
       }
       cost[static_cast<std::size_t>(i * columns + j)] = 0.5 * chi;  // in [0, 1]
     }
