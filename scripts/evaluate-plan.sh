@@ -11,17 +11,19 @@
 #   scripts/evaluate-plan.sh [build/apps/cadinspect/cadinspect] [seeds per assembly (3)]
 set -euo pipefail
 BIN=${1:-build/apps/cadinspect/cadinspect}
+PLAN_ARGS=${PLAN_ARGS:-}  # extra options of `cadinspect plan`, e.g. PLAN_ARGS="--k 3"
 SEEDS=${2:-3}
 SHARED=${CADINSPECT_SHARED_DIR:-../shared}
 WORK=$(mktemp -d)
 trap 'rm -rf "$WORK"' EXIT
 
-declare -a NAMES ASSEMBLY HAND
-for s in 1 2 3; do NAMES+=("sample_$s"); ASSEMBLY+=("--sample $s"); HAND+=("--orbit 4"); done
+declare -a NAMES ASSEMBLY HAND CAMERA
+for s in 1 2 3; do NAMES+=("sample_$s"); ASSEMBLY+=("--sample $s"); HAND+=("--orbit 4"); CAMERA+=(""); done
 for d in d1 d2 d3; do
   folder="$SHARED/data/blender-dev/plate_${d}_ok"
   [ -d "$folder" ] || { echo "evaluate-plan: $folder absent, blender plates skipped" >&2; break; }
   NAMES+=("plate_$d"); ASSEMBLY+=("--assembly $folder/assembly.json"); HAND+=("--views $folder/views.json")
+  CAMERA+=("--camera $folder/views.json")  # plan for the camera the hand-placed views use
 done
 
 score() {  # score <datasets...>: "F uninspectable elements"
@@ -38,11 +40,11 @@ for i in "${!NAMES[@]}"; do
   plan_args=(${ASSEMBLY[$i]})
   [ "${plan_args[0]}" = "--assembly" ] && plan_target=${plan_args[1]} || plan_target=""
   if [ -n "$plan_target" ]; then
-    "$BIN" plan "$plan_target" --out "$WORK/$name.plan.json" >/dev/null
+    "$BIN" plan "$plan_target" ${CAMERA[$i]} $PLAN_ARGS --out "$WORK/$name.plan.json" >/dev/null
   else
     # The sample has no assembly.json of its own: write one with a one-view simulation.
     "$BIN" simulate ${ASSEMBLY[$i]} --orbit 1 --out "$WORK/$name.cad" >/dev/null
-    "$BIN" plan "$WORK/$name.cad/assembly.json" --out "$WORK/$name.plan.json" >/dev/null
+    "$BIN" plan "$WORK/$name.cad/assembly.json" $PLAN_ARGS --out "$WORK/$name.plan.json" >/dev/null
   fi
   plan_sets=() hand_sets=()
   for seed in $(seq 1 "$SEEDS"); do

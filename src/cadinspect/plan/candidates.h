@@ -21,7 +21,7 @@ namespace cadinspect {
 
 struct CandidateOptions {
   double radius_mm = 0.0;       // ρ, the safe distance from the element's centre (0: from `fill`)
-  double fill = 0.15;           // ρ = 0: the element's bounding sphere spans this fraction of the image's smaller side ...
+  double fill = 0.25;           // ρ = 0: the element's bounding sphere spans this fraction of the image's smaller side ...
   double min_clearance_mm = 50; // ... and ρ is at least the element's radius plus this
   double longitude_min_deg = 0, longitude_max_deg = 360, longitude_step_deg = 15;
   double colatitude_min_deg = 0, colatitude_max_deg = 70, colatitude_step_deg = 10;  // 0: straight down the up axis

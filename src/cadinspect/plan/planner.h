@@ -34,7 +34,7 @@ struct PlanOptions {
   int views_per_element = 2;        // k: good views wanted per element (for fusion)
   double good_fraction = 0.8;       // good: f_score >= this x the element's best
   int offers_per_element = 6;       // views each element offers to the cover
-  double min_separation_deg = 15;   // between the views one element offers
+  double min_separation_deg = 30;   // between the views one element offers (diverse views for fusion)
   IlpOptions ilp;
   PathOptions path;
 
