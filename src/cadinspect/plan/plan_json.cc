@@ -78,6 +78,7 @@ Json PlanToJson(const PlanResult& plan, const PlanOptions& options) {
             {"greedy_views", plan.greedy_views},
             {"ilp_views", plan.ilp_views ? Json(*plan.ilp_views) : Json(nullptr)},
             {"ilp_status", plan.ilp_status},
+            {"greedy_gap", plan.ilp_views ? Json(plan.greedy_views - *plan.ilp_views) : Json(nullptr)},
             {"complete", plan.complete},
             {"seconds", plan.seconds}}},
           {"path",
