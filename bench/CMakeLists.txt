@@ -12,3 +12,14 @@ target_link_libraries(inspect_bench PRIVATE cadinspect_inspect_assembly cadinspe
 # Viewpoint planning: 30 elements x 500 candidates (docs/BENCHMARKS.md).
 add_executable(plan_bench plan_bench.cc)
 target_link_libraries(plan_bench PRIVATE cadinspect_plan cadinspect_sim)
+
+# Pore inspection's reference render: 2104x1560 of Sample A (~1.1M triangles), whole,
+# greedy sub-images (latency model) and work stealing (docs/BENCHMARKS.md).
+add_executable(reference_render_bench reference_render_bench.cc)
+target_link_libraries(reference_render_bench PRIVATE cadinspect_sim)
+
+# Pore-wise matching of 2,000 pores vs scipy.optimize.linear_sum_assignment
+# (bench/pore_matching_scipy.py with --scipy; docs/BENCHMARKS.md).
+add_executable(pore_matching_bench pore_matching_bench.cc)
+target_link_libraries(pore_matching_bench PRIVATE cadinspect_inspect_pores)
+target_compile_definitions(pore_matching_bench PRIVATE CADINSPECT_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
