@@ -65,6 +65,7 @@ struct Builder {
   double half_thickness;
   std::vector<Eigen::Vector3f> corners;
   std::vector<int> triangle_pore;
+  std::vector<int> top;
 
   Eigen::Vector3f At(const Eigen::Vector2d& uv, double side) const {
     const Eigen::Vector3d p = surface.Point(uv.x(), uv.y()) + side * half_thickness * surface.Normal(uv.x(), uv.y());
@@ -73,6 +74,7 @@ struct Builder {
   // A triangle of (u, v) points on the top (side +1, counter-clockwise seen from +normal)
   // or the bottom (side -1, reversed).
   void Face(const Eigen::Vector2d& a, const Eigen::Vector2d& b, const Eigen::Vector2d& c, double side, int pore) {
+    if (side > 0) top.push_back(static_cast<int>(triangle_pore.size()));
     corners.push_back(At(a, side));
     if (side > 0) {
       corners.push_back(At(b, side));
@@ -142,7 +144,7 @@ MeshScreenModel MakeMeshScreenModel(const std::vector<ScreenOptions>& screens, c
     Random random(Random::Mix(o.seed * 7919 + 13));
     const std::vector<double> us = Breaks(0.5 * o.width_mm, o, random.Uniform(0, 2 * kPi));
     const std::vector<double> vs = Breaks(0.5 * o.height_mm, o, random.Uniform(0, 2 * kPi));
-    Builder builder{surface, o.world_from_screen, 0.5 * o.thickness_mm, {}, {}};
+    Builder builder{surface, o.world_from_screen, 0.5 * o.thickness_mm, {}, {}, {}};
     const int n = o.pore_sides, per_segment = n / 8;
     const double circumradius = std::sqrt(o.pore_area_mm2 / (0.5 * n * std::sin(2 * kPi / n)));
     const std::size_t cu = us.size() - 1, cv = vs.size() - 1;
@@ -227,6 +229,7 @@ MeshScreenModel MakeMeshScreenModel(const std::vector<ScreenOptions>& screens, c
     part.material.albedo = 0.3;
     model.assembly.AddPart(std::move(part));
     model.triangle_pore.push_back(std::make_shared<const std::vector<int>>(std::move(builder.triangle_pore)));
+    model.top_triangles.push_back(std::make_shared<const std::vector<int>>(std::move(builder.top)));
     model.screens.push_back(o);
   }
   return model;
@@ -323,21 +326,27 @@ std::set<int> ChooseCloggedPores(const MeshScreenModel& nominal, const CloggingO
   return out;
 }
 
+cv::Mat BacklitFromBuffers(const cv::Mat& part_id, const cv::Mat& normal, const BacklightOptions& options) {
+  CADINSPECT_CHECK(part_id.type() == CV_32S && normal.type() == CV_32FC3 && part_id.size() == normal.size())
+      << "BacklitFromBuffers needs part_id (CV_32S) and normal (CV_32FC3) of one size";
+  cv::Mat out(part_id.size(), CV_32F);
+  for (int y = 0; y < out.rows; ++y) {
+    const int* part = part_id.ptr<int>(y);
+    const cv::Vec3f* n = normal.ptr<cv::Vec3f>(y);
+    float* o = out.ptr<float>(y);
+    for (int x = 0; x < out.cols; ++x)
+      o[x] = part[x] < 0 ? static_cast<float>(options.backlight)
+                         : static_cast<float>(options.material + options.material_shading * std::abs(n[x][2]));
+  }
+  return out;
+}
+
 cv::Mat RenderBacklit(const Raycaster& raycaster, const Camera& camera, const Rigid3& cam_from_world,
                       const BacklightOptions& options) {
   RenderOptions render;
   render.depth = render.triangle_id = render.shaded = false;
   const RenderBuffers buffers = Render(raycaster, camera, cam_from_world, render);
-  cv::Mat out(camera.height(), camera.width(), CV_32F);
-  for (int y = 0; y < out.rows; ++y) {
-    const int* part = buffers.part_id.ptr<int>(y);
-    const cv::Vec3f* normal = buffers.normal.ptr<cv::Vec3f>(y);
-    float* o = out.ptr<float>(y);
-    for (int x = 0; x < out.cols; ++x)
-      o[x] = part[x] < 0 ? static_cast<float>(options.backlight)
-                         : static_cast<float>(options.material + options.material_shading * std::abs(normal[x][2]));
-  }
-  return out;
+  return BacklitFromBuffers(buffers.part_id, buffers.normal, options);
 }
 
 }  // namespace cadinspect

@@ -72,6 +72,9 @@ struct MeshScreenModel {
   std::vector<Pore> pores;
   // Per part: the pore of each triangle (its cell's pore), -1 for border triangles.
   std::vector<std::shared_ptr<const std::vector<int>>> triangle_pore;
+  // Per part: the triangles of the sheet's top face (the side the pores' axes point to),
+  // ascending: what a camera above the screen inspects (walls and bottom are not).
+  std::vector<std::shared_ptr<const std::vector<int>>> top_triangles;
 
   // The pore a rendered triangle belongs to, -1 when none.
   int PoreOfTriangle(int part, int triangle) const;
@@ -112,5 +115,7 @@ struct BacklightOptions {
 // its references with the same function on the nominal model.
 cv::Mat RenderBacklit(const Raycaster& raycaster, const Camera& camera, const Rigid3& cam_from_world,
                       const BacklightOptions& options = {});
+// The same grey image from buffers already rendered (part_id and normal).
+cv::Mat BacklitFromBuffers(const cv::Mat& part_id, const cv::Mat& normal, const BacklightOptions& options = {});
 
 }  // namespace cadinspect

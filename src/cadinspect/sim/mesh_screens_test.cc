@@ -41,6 +41,13 @@ TEST(MeshScreenTest, PoresKeepTheirDesignedAreaCentreAndAxis) {
   }
   // 16 sides: a top and a bottom ring of 24 triangles and 32 wall triangles per pore.
   for (int n : owned) EXPECT_EQ(n, 80);
+  // The top face: every triangle on it lies at z = +thickness / 2 and faces +z.
+  ASSERT_EQ(m.top_triangles.size(), 1u);
+  ASSERT_GT(m.top_triangles[0]->size(), 24 * m.pores.size());
+  for (int t : *m.top_triangles[0]) {
+    const auto& tri = mesh.triangles()[static_cast<std::size_t>(t)];
+    for (auto v : tri) EXPECT_NEAR(mesh.vertices()[v].z(), 0.3f, 1e-5f);
+  }
   EXPECT_EQ(m.PoreOfTriangle(0, -1), -1);
   EXPECT_EQ(m.PoreOfTriangle(3, 0), -1);
 }
