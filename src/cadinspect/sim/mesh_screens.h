@@ -45,10 +45,10 @@ struct ScreenOptions {
   double width_mm = 60, height_mm = 60;  // extent of the (u, v) rectangle, centred on 0
   double thickness_mm = 0.6;
   double pore_area_mm2 = 0.283;          // designed area of every pore
-  int pore_sides = 8;                    // the pore polygon
-  double pitch_mm = 1.0;                 // mean cell size
-  double pitch_variation = 0.2;          // cell sizes vary smoothly by up to this fraction of the pitch
-  double jitter = 0.08;                  // pore centre offset in its cell, fraction of the pitch
+  int pore_sides = 16;                   // the pore polygon (a multiple of 8)
+  double pitch_mm = 1.1;                 // mean cell size
+  double pitch_variation = 0.15;         // cell sizes vary smoothly by up to this fraction of the pitch
+  double jitter = 0.05;                  // pore centre offset in its cell, fraction of the pitch
   double border_mm = 2.0;                // solid frame without pores
   double radius_mm = 80;                 // cylinder radius (axis along v) or saddle radius
   Rigid3 world_from_screen;              // places the screen's (u, v, normal) frame
