@@ -19,5 +19,6 @@ Action RegisterDemo(CLI::App& app);
 Action RegisterInspect(CLI::App& app);
 Action RegisterEvaluate(CLI::App& app);
 Action RegisterPlan(CLI::App& app);
+Action RegisterPores(CLI::App& app);
 
 }  // namespace cadinspect::app

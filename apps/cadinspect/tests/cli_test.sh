@@ -25,7 +25,7 @@ check() {  # check NAME EXPECTED_RC STDERR_PATTERN -- command...
 check version 0 '^cadinspect [0-9]+\.[0-9]+' -- "$bin" version
 check help 0 'simulate' -- "$bin" help
 check help-command 0 '--out' -- "$bin" help render
-for command in info render simulate plan demo; do
+for command in info render simulate plan pores demo; do
   check "$command --help" 0 'Usage|OPTIONS|Options' -- "$bin" "$command" --help
 done
 check no-command 2 'Commands|Subcommands|SUBCOMMANDS' -- "$bin"
@@ -80,6 +80,16 @@ if [ "$views" -eq "$images" ] && [ "$images" -gt 0 ]; then pass "simulate --plan
 else fail "simulate --plan: $images images for $views planned views"; fi
 sed -i 's/"cadinspect.plan\/1"/"cadinspect.plan\/9"/' "$work/plan.json"
 check simulate-bad-plan 2 'plan.json.*format' -- "$bin" simulate --assembly "$work/ds/assembly.json" --plan "$work/plan.json" --out "$work/ds_plan2"
+
+# pores: the RoboCam loop on a small flat screen
+check pores 0 'recall 1.0000, precision 1.0000' -- "$bin" pores --shape flat --width 24 --height 24 --singles 10 --clusters 2 --cluster-size 4 --out "$work/pores"
+for f in result.json report.html; do
+  if [ -s "$work/pores/$f" ]; then pass "pores wrote $f"; else fail "pores did not write $f"; fi
+done
+check pores-format 0 '"cadinspect.pores/1"' -- grep '"format"' "$work/pores/result.json"
+check pores-bad-shape 2 'shape' -- "$bin" pores --shape sphere --out "$work/pores2"
+check pores-bad-loop 2 'loop' -- "$bin" pores --loop fastest --out "$work/pores3"
+check pores-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" pores --shape flat --width 24 --height 24 --out "$work/pores"
 
 shared=${CADINSPECT_SHARED_DIR:-$(dirname "$0")/../../../../shared}
 if [ -f "$shared/data/cad/as1-oc-214.stp" ]; then

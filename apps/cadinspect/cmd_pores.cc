@@ -1,0 +1,92 @@
+// cadinspect pores: the RoboCam loop (paper 003) on a generated mold in the simulated
+// station: plan, move with the arm's error, rectify, render, inspect, aggregate.
+#include <filesystem>
+#include <iomanip>
+#include <iostream>
+
+#include "commands.h"
+#include "cadinspect/inspect/pores/robocam.h"
+#include "cadinspect/report/pore_report.h"
+#include "cadinspect/sim/pore_station.h"
+#include "cadinspect/util/error.h"
+#include "cadinspect/util/files.h"
+#include "cadinspect/util/json.h"
+
+namespace cadinspect::app {
+
+Action RegisterPores(CLI::App& app) {
+  struct Options {
+    std::string sample = "b", shape, loop = "robocam", out;
+    double width = 40, height = 40, radius = 60;
+    std::uint64_t seed = 1;
+    CloggingOptions clogging;
+    PoreStationOptions station;
+    bool overwrite = false;
+  };
+  auto o = std::make_shared<Options>();
+  app.add_option("--sample", o->sample, "a: the five-screen mold (~13,000 pores); b: the flat screen (~5,800)")
+      ->capture_default_str();
+  app.add_option("--shape", o->shape, "instead of a sample, one screen: flat, cylinder or saddle");
+  app.add_option("--width", o->width, "with --shape: width, mm")->capture_default_str();
+  app.add_option("--height", o->height, "with --shape: height, mm")->capture_default_str();
+  app.add_option("--radius", o->radius, "with --shape cylinder or saddle: radius, mm")->capture_default_str();
+  app.add_option("--loop", o->loop, "robocam, digital_only, exhaustive_grid or offline_blocks")->capture_default_str();
+  app.add_option("--singles", o->clogging.singles, "isolated clogged pores")->capture_default_str();
+  app.add_option("--clusters", o->clogging.clusters, "clusters of clogged pores")->capture_default_str();
+  app.add_option("--cluster-size", o->clogging.cluster_size, "pores per cluster")->capture_default_str();
+  app.add_option("--seed", o->seed, "seed of the mold, the clogging and the noise")->capture_default_str();
+  app.add_option("--out", o->out, "output folder for result.json and report.html")->required();
+  app.add_flag("--overwrite", o->overwrite, "replace the files of an existing output folder");
+  return [o]() {
+    RoboCamOptions options;
+    options.loop = ParsePoreLoop(o->loop);
+    std::vector<ScreenOptions> screens;
+    if (!o->shape.empty()) {
+      ScreenOptions s;
+      if (o->shape == "flat") s.shape = ScreenShape::kFlat;
+      else if (o->shape == "cylinder") s.shape = ScreenShape::kCylinder;
+      else if (o->shape == "saddle") s.shape = ScreenShape::kSaddle;
+      else throw InputError("<options>", "--shape", "expected flat, cylinder or saddle");
+      s.name = o->shape;
+      s.width_mm = o->width;
+      s.height_mm = o->height;
+      s.radius_mm = o->radius;
+      s.pitch_mm = 1.1;
+      s.pore_sides = 16;
+      s.seed = o->seed;
+      screens.push_back(s);
+    } else if (o->sample == "a" || o->sample == "A") {
+      screens = SampleAScreens(o->seed);
+    } else if (o->sample == "b" || o->sample == "B") {
+      screens = SampleBScreens(o->seed);
+    } else {
+      throw InputError("<options>", "--sample", "expected a or b");
+    }
+    o->clogging.seed = o->seed;
+    o->station.seed = o->seed;
+    PrepareOutputFolder(o->out, o->overwrite);
+    const MeshScreenModel nominal = MakeMeshScreenModel(screens);
+    const std::set<int> clogged = ChooseCloggedPores(nominal, o->clogging);
+    const MeshScreenModel printed = MakeMeshScreenModel(screens, clogged);
+    std::cout << "pores: " << nominal.assembly.parts.size() << " screen(s), " << nominal.pores.size() << " pores, "
+              << nominal.TriangleCount() << " triangles; " << clogged.size() << " clogged in the simulated print\n";
+    const Camera camera = RoboCamCamera();
+    const PoreStation station(printed, camera, o->station);
+    const RoboCamResult result =
+        RunRoboCam(nominal, camera, [&](const Rigid3& pose) { return station.Capture(pose).image; }, options);
+    const std::filesystem::path out(o->out);
+    WriteJsonFile(out / "result.json", PoreResultToJson(result, nominal, clogged));
+    WritePoreReport(out / "report.html", result, nominal, clogged, "Pore inspection: " + nominal.assembly.name);
+    const PoreScore score = ScoreAgainstTruth(result.pores, clogged);
+    std::cout << std::fixed << std::setprecision(4) << "  " << ToString(result.loop) << ": " << result.iterations
+              << " poses, " << result.captures << " images; coverage " << result.coverage << " (pores "
+              << result.pore_coverage << "); recall " << score.recall << ", precision " << score.precision << " (TP "
+              << score.tp << ", FP " << score.fp << ", FN " << score.fn << ")\n";
+    for (const auto& [stage, seconds] : result.seconds)
+      std::cout << std::setprecision(2) << "  " << stage << " " << seconds << " s\n";
+    std::cout << "wrote " << (out / "result.json").string() << " and " << (out / "report.html").string() << "\n";
+    return 0;
+  };
+}
+
+}  // namespace cadinspect::app

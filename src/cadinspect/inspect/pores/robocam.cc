@@ -1,0 +1,245 @@
+#include "cadinspect/inspect/pores/robocam.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <chrono>
+
+#include "cadinspect/render/renderer.h"
+#include "cadinspect/util/error.h"
+#include "cadinspect/util/log.h"
+
+namespace cadinspect {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+}  // namespace
+
+std::string ToString(PoreLoop loop) {
+  switch (loop) {
+    case PoreLoop::kRoboCam: return "robocam";
+    case PoreLoop::kDigitalOnly: return "digital_only";
+    case PoreLoop::kExhaustiveGrid: return "exhaustive_grid";
+    case PoreLoop::kOfflineBlocks: return "offline_blocks";
+  }
+  return "robocam";
+}
+
+PoreLoop ParsePoreLoop(const std::string& name) {
+  for (PoreLoop loop : {PoreLoop::kRoboCam, PoreLoop::kDigitalOnly, PoreLoop::kExhaustiveGrid, PoreLoop::kOfflineBlocks})
+    if (ToString(loop) == name) return loop;
+  throw InputError("<options>", "--loop", "expected robocam, digital_only, exhaustive_grid or offline_blocks, got \"" + name + "\"");
+}
+
+void RoboCamOptions::Check() const {
+  coverage.Check();
+  grid.Check();
+  blocks.Check();
+  pnp.Check();
+  region.Check();
+  extraction.Check();
+  area.Check();
+  aggregation.Check();
+  if (!(gate_diameters > 0 && gate_diameters <= 10)) throw InputError("<options>", "gate_diameters", "expected 0..10");
+}
+
+RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, const AcquireFn& acquire,
+                         const RoboCamOptions& options) {
+  options.Check();
+  RoboCamResult out;
+  out.loop = options.loop;
+  for (const char* stage : {"plan", "capture", "pnp", "render", "inspect", "aggregate"}) out.seconds[stage] = 0;
+  const Raycaster raycaster(nominal.assembly);
+  const bool rectify = options.loop != PoreLoop::kDigitalOnly;
+  const auto reference_image = [&](const Rigid3& pose) { return RenderBacklit(raycaster, camera, pose, options.light); };
+  long long screen_pixels = 0, inspected_pixels = 0;
+  for (int screen = 0; screen < static_cast<int>(nominal.assembly.parts.size()); ++screen) {
+    CoverageScreen target;
+    target.part = screen;
+    if (screen < static_cast<int>(nominal.top_triangles.size()) && nominal.top_triangles[static_cast<std::size_t>(screen)])
+      target.triangles = *nominal.top_triangles[static_cast<std::size_t>(screen)];
+    const PlaneC plane_c = ProjectToPlaneC(raycaster, target, options.coverage.plane_c);
+    int iteration = 0;
+    const InspectHook hook = [&](const CoveragePose& pose) -> cv::Mat {
+      RoboCamImage image;
+      image.screen = screen;
+      image.iteration = ++iteration;
+      image.planned_cam_from_world = pose.cam_from_world;
+      image.commanded_cam_from_world = pose.cam_from_world;
+      // Capture, estimate where the camera was; rectify physically and capture again.
+      auto t = Clock::now();
+      cv::Mat captured = acquire(pose.cam_from_world);
+      ++out.captures;
+      out.seconds["capture"] += Since(t);
+      t = Clock::now();
+      ModelPnpResult estimate =
+          EstimatePoseModelPnp(captured, camera, pose.cam_from_world, raycaster, options.pnp, reference_image);
+      image.pnp_seconds += Since(t);
+      if (rectify && estimate.success) {
+        const Rigid3 commanded =
+            RectifiedTarget(pose.cam_from_world.Inverse(), estimate.cam_from_world.Inverse()).Inverse();
+        image.commanded_cam_from_world = commanded;
+        image.rectification_mm =
+            (commanded.Inverse().translation() - pose.cam_from_world.Inverse().translation()).norm();
+        t = Clock::now();
+        captured = acquire(commanded);
+        ++out.captures;
+        out.seconds["capture"] += Since(t);
+        t = Clock::now();
+        estimate = EstimatePoseModelPnp(captured, camera, pose.cam_from_world, raycaster, options.pnp, reference_image);
+        image.pnp_seconds += Since(t);
+      }
+      out.seconds["pnp"] += image.pnp_seconds;
+      image.pnp_ok = estimate.success;
+      image.pnp_message = estimate.message;
+      image.estimated_cam_from_world = estimate.cam_from_world;
+      const Rigid3& believed = estimate.cam_from_world;  // the planned pose when PnP failed
+      // The reference at the believed pose.
+      t = Clock::now();
+      RenderOptions render;
+      render.shaded = false;
+      const RenderBuffers buffers = Render(raycaster, camera, believed, render);
+      const cv::Mat reference = BacklitFromBuffers(buffers.part_id, buffers.normal, options.light);
+      image.render_seconds = Since(t);
+      out.seconds["render"] += image.render_seconds;
+      // Inspect the rectangle.
+      t = Clock::now();
+      InspectableRegionOptions region = options.region;
+      region.part = screen;
+      const InspectableRegion inspectable = FindInspectableRegion(buffers, region);
+      cv::Mat image_mask = cv::Mat::zeros(camera.height(), camera.width(), CV_8U);
+      if (!inspectable.empty()) {
+        image.rectangle = inspectable.rectangle;
+        image_mask(inspectable.rectangle).setTo(1);
+        const PoreExtractionResult designed = ExtractPores(reference, inspectable.rectangle, options.extraction);
+        const PoreExtractionResult seen = ExtractPores(captured, inspectable.rectangle, options.extraction);
+        const std::vector<ReferencePoreLocation> located =
+            LocateReferencePores(designed, buffers, camera, believed, nominal);
+        // The gate: one pore diameter in pixels at the rectangle's depth.
+        std::vector<float> depths;
+        const cv::Mat depth = buffers.depth(inspectable.rectangle);
+        for (int y = 0; y < depth.rows; y += 4)
+          for (int x = 0; x < depth.cols; x += 4)
+            if (depth.at<float>(y, x) > 0) depths.push_back(depth.at<float>(y, x));
+        double diameter_mm = 0;
+        for (const Pore& p : nominal.pores) diameter_mm += p.diameter_mm;
+        diameter_mm /= std::max<std::size_t>(1, nominal.pores.size());
+        if (!depths.empty()) {
+          std::nth_element(depths.begin(), depths.begin() + static_cast<long>(depths.size() / 2), depths.end());
+          image.gate_px = options.gate_diameters * diameter_mm * camera.fx() / depths[depths.size() / 2];
+        }
+        PoreMatchingOptions matching;
+        matching.gate_px = std::max(1.0, image.gate_px);
+        const PoreMatchingResult matched = MatchPores(Centroids(designed.pores), Centroids(seen.pores), matching);
+        std::vector<double> designed_area(designed.pores.size(), 0.0);
+        for (std::size_t i = 0; i < designed.pores.size(); ++i)
+          if (located[i].pore_id >= 0) designed_area[i] = nominal.pores[static_cast<std::size_t>(located[i].pore_id)].area_mm2;
+        const PoreAreaResult areas = MeasurePoreAreas(designed.pores, designed_area, seen.pores, matched, options.area);
+        std::vector<double> area_of(designed.pores.size(), std::numeric_limits<double>::quiet_NaN());
+        for (const PoreAreaMeasurement& m : areas.pores)
+          if (m.designed >= 0) area_of[static_cast<std::size_t>(m.designed)] = m.measured_area_mm2;
+        image.reference_pores = static_cast<int>(designed.pores.size());
+        image.captured_pores = static_cast<int>(seen.pores.size());
+        const int image_index = static_cast<int>(out.images.size());
+        for (std::size_t i = 0; i < designed.pores.size(); ++i) {
+          if (located[i].pore_id < 0) continue;
+          PoreObservation o;
+          o.image = image_index;
+          o.pore_id = located[i].pore_id;
+          o.position_in_world = located[i].has_position ? located[i].position_in_world
+                                                        : nominal.pores[static_cast<std::size_t>(o.pore_id)].centre_in_world;
+          o.clogged = matched.captured_of_designed[i] < 0;
+          o.measured_area_mm2 = area_of[i];
+          image.clogged += o.clogged;
+          out.observations.push_back(o);
+        }
+      }
+      image.inspect_seconds = Since(t);
+      out.seconds["inspect"] += image.inspect_seconds;
+      out.images.push_back(image);
+      // What this image inspected, on plane C (as the loop believes: at its PnP pose).
+      return PlaneCPixelsInImageMask(plane_c, raycaster, camera, believed, image_mask, options.coverage.inspectable);
+    };
+    CoveragePlan plan;
+    switch (options.loop) {
+      case PoreLoop::kRoboCam:
+      case PoreLoop::kDigitalOnly: plan = PlanCoverage(plane_c, raycaster, camera, options.coverage, hook); break;
+      case PoreLoop::kExhaustiveGrid:
+        plan = PlanExhaustiveGrid(plane_c, raycaster, camera, options.coverage, options.grid, hook);
+        break;
+      case PoreLoop::kOfflineBlocks:
+        plan = PlanOfflineBlocks(plane_c, raycaster, camera, options.coverage, options.blocks, hook);
+        break;
+    }
+    out.seconds["plan"] += plan.plan_seconds;
+    out.iterations += static_cast<int>(plan.poses.size());
+    screen_pixels += plan.screen_pixels;
+    inspected_pixels += plan.inspected_pixels;
+    Log().info("pores: screen {} ({}): {} poses, coverage {:.4f} ({})", screen,
+               nominal.assembly.parts[static_cast<std::size_t>(screen)].name, plan.poses.size(), plan.final_coverage,
+               ToString(plan.stop));
+    out.screens.push_back(std::move(plan));
+  }
+  out.coverage = screen_pixels > 0 ? static_cast<double>(inspected_pixels) / static_cast<double>(screen_pixels) : 0;
+  const auto t = Clock::now();
+  out.by_id = AggregateByPoreId(out.observations, options.aggregation);
+  out.by_distance = AggregateByDistance(out.observations, options.aggregation);
+  out.union_all = AggregateUnion(out.observations);
+  out.pores.resize(nominal.pores.size());
+  for (std::size_t i = 0; i < nominal.pores.size(); ++i) {
+    out.pores[i].id = static_cast<int>(i);
+    out.pores[i].position_in_world = nominal.pores[i].centre_in_world;
+  }
+  int inspected = 0;
+  for (const AggregatedPore& a : out.by_id.pores) {
+    if (a.pore_id < 0 || a.pore_id >= static_cast<int>(out.pores.size())) continue;
+    PoreDecision& d = out.pores[static_cast<std::size_t>(a.pore_id)];
+    d.inspected = true;
+    d.clogged = a.clogged;
+    d.observations = a.observations;
+    d.clogged_votes = a.clogged_votes;
+    d.measured_area_mm2 = a.measured_area_mm2;
+    ++inspected;
+  }
+  out.pore_coverage = out.pores.empty() ? 0 : static_cast<double>(inspected) / static_cast<double>(out.pores.size());
+  out.seconds["aggregate"] += Since(t);
+  return out;
+}
+
+namespace {
+PoreScore Finish(PoreScore s) {
+  s.precision = s.tp + s.fp > 0 ? static_cast<double>(s.tp) / (s.tp + s.fp) : 1.0;
+  s.recall = s.tp + s.fn > 0 ? static_cast<double>(s.tp) / (s.tp + s.fn) : 1.0;
+  return s;
+}
+}  // namespace
+
+PoreScore ScoreAgainstTruth(const std::vector<PoreDecision>& pores, const std::set<int>& truth) {
+  PoreScore s;
+  for (const PoreDecision& p : pores) {
+    const bool clogged = truth.count(p.id) > 0;
+    if (p.inspected && p.clogged) (clogged ? s.tp : s.fp)++;
+    if (clogged && !(p.inspected && p.clogged)) ++s.fn;
+  }
+  return Finish(s);
+}
+
+PoreScore ScoreAggregation(const AggregationResult& aggregation, const std::set<int>& truth) {
+  PoreScore s;
+  std::set<int> found;
+  for (const AggregatedPore& p : aggregation.pores) {
+    if (!p.clogged) continue;
+    if (p.pore_id >= 0 && truth.count(p.pore_id)) {
+      ++s.tp;  // Union counts every repeat
+      found.insert(p.pore_id);
+    } else {
+      ++s.fp;
+    }
+  }
+  s.fn = static_cast<int>(truth.size() - found.size());
+  return Finish(s);
+}
+
+}  // namespace cadinspect

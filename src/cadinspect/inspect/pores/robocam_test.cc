@@ -1,0 +1,52 @@
+#include <gtest/gtest.h>
+
+#include "cadinspect/inspect/pores/robocam.h"
+#include "cadinspect/sim/pore_station.h"
+
+namespace cadinspect {
+namespace {
+
+struct LoopRun {
+  RoboCamResult result;
+  std::set<int> clogged;
+};
+
+LoopRun RunOn(const std::vector<ScreenOptions>& screens, PoreLoop loop, const CloggingOptions& clogging) {
+  const MeshScreenModel nominal = MakeMeshScreenModel(screens);
+  LoopRun run;
+  run.clogged = ChooseCloggedPores(nominal, clogging);
+  const MeshScreenModel printed = MakeMeshScreenModel(screens, run.clogged);
+  const PoreStation station(printed, RoboCamCamera());
+  RoboCamOptions options;
+  options.loop = loop;
+  run.result = RunRoboCam(nominal, RoboCamCamera(), [&](const Rigid3& pose) { return station.Capture(pose).image; },
+                          options);
+  return run;
+}
+
+TEST(RoboCamTest, FlatScreenEndToEnd) {
+  ScreenOptions flat;
+  flat.width_mm = flat.height_mm = 40;
+  flat.pitch_mm = 1.1;
+  flat.pore_sides = 16;
+  CloggingOptions clogging;
+  clogging.singles = 30;
+  clogging.clusters = 4;
+  clogging.cluster_size = 5;
+  const LoopRun run = RunOn({flat}, PoreLoop::kRoboCam, clogging);
+  const PoreScore score = ScoreAgainstTruth(run.result.pores, run.clogged);
+  std::printf("pores %zu clogged %zu: TP %d FP %d FN %d precision %.4f recall %.4f coverage %.4f pore coverage %.4f "
+              "iterations %d captures %d\n",
+              run.result.pores.size(), run.clogged.size(), score.tp, score.fp, score.fn, score.precision, score.recall,
+              run.result.coverage, run.result.pore_coverage, run.result.iterations, run.result.captures);
+  for (const RoboCamImage& im : run.result.images)
+    std::printf("  screen %d it %d pnp %d (%s) rect %dx%d ref %d seen %d clogged %d gate %.1f rectified %.2f mm\n",
+                im.screen, im.iteration, im.pnp_ok, im.pnp_message.c_str(), im.rectangle.width, im.rectangle.height,
+                im.reference_pores, im.captured_pores, im.clogged, im.gate_px, im.rectification_mm);
+  EXPECT_GE(score.recall, 0.98);
+  EXPECT_GE(score.precision, 0.98);
+  EXPECT_GE(run.result.pore_coverage, 0.98);
+}
+
+}  // namespace
+}  // namespace cadinspect

@@ -1,0 +1,159 @@
+// Model-based PnP and two-domain rectification (RoboCam, paper 003 §4.2), and the 2D
+// mask error used as the pose-quality figure (§5.2.1).
+//
+// Model-based PnP (§4.2.1) estimates the pose a grey image was really taken from,
+// without markers: the nominal CAD is rendered at the planned (believed) pose, AKAZE
+// features are detected on the render and on the capture and matched (Hamming, ratio
+// test, mutual nearest neighbours), each matched render keypoint is ray cast into the CAD
+// (the exact ray through its sub-pixel position, from the rendered pose) to get its 3D
+// point. Each match's capture position is then refined to sub-pixel by aligning the
+// render's patch in the capture (Lucas-Kanade; AKAZE's positions on a noisy capture are
+// ~0.5 px off, which alone costs ~0.3 mm at 600 mm), and the matches go to
+// cv::solvePnPRansac and cv::solvePnPRefineLM on the inliers, then once more on the
+// matches within final_inlier_px. The paper stops after one round; we re-render at the
+// estimate and match again (`rounds`), because features on silhouettes and shading are
+// view-dependent: once the render is taken from nearly the true pose, the two images
+// agree pixel for pixel and the remaining bias of the first round vanishes.
+//
+// Rectification (§4.2.2): see RectifiedTarget below.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "cadinspect/camera/camera.h"
+#include "cadinspect/geometry/rigid3.h"
+#include "cadinspect/render/raycaster.h"
+#include "cadinspect/render/shading.h"
+
+namespace cadinspect {
+
+struct AkazeOptions {
+  float threshold = 0.0005f;  // detector response threshold (cv::AKAZE; lower: more features)
+  int octaves = 4;            // scale-space octaves
+  int octave_layers = 4;      // sub-levels per octave
+  int max_features = 8000;    // the strongest keypoints kept per image (0: all)
+
+  void Check() const;  // InputError("<options>", "akaze.<field>", ...)
+};
+
+struct ModelPnpOptions {
+  AkazeOptions akaze;            // features on the render and on the capture
+  double ratio = 0.8;            // Lowe's ratio test: best / second-best Hamming distance below this
+  bool mutual = true;            // keep only mutual nearest neighbours (cross-check)
+  // Matches whose keypoints lie farther apart than this in the two images are dropped
+  // (the planned pose is near the true one); 0: no limit.
+  double max_displacement_px = 0;
+  // A render keypoint is used only if the rendered depth in the 5x5 pixels around it is
+  // hit everywhere and varies by at most this fraction of its depth (keypoints on depth
+  // steps have no stable 3D point); 0: no test.
+  double max_relative_depth_step = 0.03;
+  // Sub-pixel refinement of each match: the render's patch around its keypoint is aligned
+  // to the capture by Lucas-Kanade (translation, zero-mean patches, inverse compositional).
+  // AKAZE's own positions carry the capture's noise (~0.5 px at 1 % noise); the patch
+  // alignment uses every pixel of the patch. 0: keep AKAZE's positions.
+  int refine_patch_radius_px = 10;
+  double refine_smoothing_px = 1.0;  // Gaussian sigma applied to both images before alignment
+  int refine_max_iterations = 20;
+  double refine_max_shift_px = 3;    // a refined position farther than this from AKAZE's is dropped
+  double refine_min_ncc = 0.8;       // and so is one whose patches correlate less than this
+  int min_matches = 12;          // fewer 2D-3D matches: stop (kTooFewMatches)
+  int ransac_iterations = 1000;  // cv::solvePnPRansac iterationsCount
+  double ransac_reprojection_px = 2.0;  // its reprojectionError (inlier threshold)
+  double ransac_confidence = 0.999;     // its confidence
+  int min_inliers = 10;          // fewer RANSAC inliers: stop (kTooFewInliers)
+  bool refine_lm = true;         // cv::solvePnPRefineLM on the inliers after RANSAC
+  // After that refinement the inliers are chosen again among all matches with this
+  // tighter threshold and the pose refined once more (drops matches biased by, e.g., a
+  // clogged pore in the patch); 0: keep RANSAC's inliers.
+  double final_inlier_px = 0.75;
+  int rounds = 3;                // render-match-solve rounds (1: the paper's single round)
+  double converged_mm = 0.02;    // stop the rounds when the camera centre moves less ...
+  double converged_deg = 0.002;  // ... and the rotation less than this
+  // An estimate farther than this from the planned pose is rejected (kDiverged).
+  double max_translation_mm = 100;
+  double max_rotation_deg = 20;
+  ShadingOptions shading;        // lights of the default reference render (Render() shaded)
+  std::uint64_t seed = 1;        // cv::setRNGSeed before RANSAC (OpenCV's RANSAC also seeds itself)
+
+  void Check() const;  // InputError("<options>", field, ...) naming the bad field
+};
+
+enum class ModelPnpStop {
+  kConverged,          // success: the last round moved the pose less than converged_*
+  kMaxRounds,          // success: all rounds were run
+  kUnsupportedCamera,  // telecentric camera (no PnP model) or image size != camera size
+  kEmptyRender,        // the CAD is not in view at the planned pose
+  kTooFewFeatures,     // too few AKAZE keypoints on the render or the capture
+  kTooFewMatches,      // fewer than min_matches 2D-3D correspondences
+  kRansacFailed,       // cv::solvePnPRansac found no pose
+  kTooFewInliers,      // fewer than min_inliers
+  kDiverged,           // the estimate is beyond max_translation_mm / max_rotation_deg
+};
+std::string ToString(ModelPnpStop stop);
+
+struct ModelPnpResult {
+  bool success = false;
+  ModelPnpStop stop = ModelPnpStop::kTooFewMatches;
+  std::string message;           // one line on why it stopped, for reports and logs
+  Rigid3 cam_from_world;         // the estimate; the planned pose when !success
+  int rounds = 0;                // rounds run (a failed later round keeps the earlier estimate)
+  int render_keypoints = 0;      // of the last round
+  int captured_keypoints = 0;
+  int matches = 0;               // 2D-3D correspondences given to RANSAC (last round)
+  int refined = 0;               // of which refined by patch alignment (the others were dropped)
+  int inliers = 0;               // inliers of the final pose (last round; see final_inlier_px)
+  double rms_reprojection_px = 0;  // over the inliers, with the final pose
+  double translation_from_planned_mm = 0;  // distance between the camera centres
+  double rotation_from_planned_deg = 0;
+};
+
+// Renders the reference grey image (CV_32F 0..1 or CV_8U) of the CAD at a pose, e.g.
+// RenderBacklit for mesh screens. Empty function: Render() shaded with options.shading.
+using ReferenceImageFn = std::function<cv::Mat(const Rigid3& cam_from_world)>;
+
+// Estimates the pose `captured` (CV_8U, or CV_32F in 0..1, one channel, the camera's
+// size) was taken from, starting at planned_cam_from_world. `raycaster` holds the
+// nominal CAD. Expected failures are values (success = false, stop, message). Pinhole
+// cameras only (distortion is passed to OpenCV); deterministic for given inputs and seed.
+ModelPnpResult EstimatePoseModelPnp(const cv::Mat& captured, const Camera& camera,
+                                    const Rigid3& planned_cam_from_world, const Raycaster& raycaster,
+                                    const ModelPnpOptions& options = {},
+                                    const ReferenceImageFn& render_reference = {});
+
+// The physical-domain rectification of §4.2.2, on SE(3). The arm was commanded to the
+// camera pose P_k (world_from_cam) and reached P̂ (as estimated by model-based PnP). If
+// its error is locally constant, either in the world frame (P̂ = E P_k) or in the camera
+// frame (P̂ = P_k E), then commanding P_r reaches
+//     E P_r = P_k  with  E = P̂ P_k⁻¹:   P_r = E⁻¹ P_k = P_k P̂⁻¹ P_k,
+//     P_r E = P_k  with  E = P_k⁻¹ P̂:   P_r = P_k E⁻¹ = P_k P̂⁻¹ P_k,
+// the same pose either way. For an error on both sides (P̂ = L P_k R) the reached pose
+// is P_k up to second order in the error (translation error x rotation error). The
+// formula is the same for cam_from_world poses (invert all three), so
+// RectifiedTarget(planned_cam_from_world, estimated_cam_from_world) gives the rectified
+// cam_from_world. The paper's component-wise P_k - (P̂ - P_k) is its first-order form.
+Rigid3 RectifiedTarget(const Rigid3& planned_world_from_cam, const Rigid3& reached_world_from_cam);
+
+// 2D mask error (§5.2.1) figures.
+struct MaskError {
+  double error = 0;          // unmatched / denominator (0 when the denominator is 0)
+  long long unmatched = 0;   // pixels that differ
+  long long denominator = 0; // pixels compared against (see the functions)
+};
+
+// Part-id masks (CV_32S, -1 = background, as Render's part_id): a pixel is unmatched
+// when the two ids differ; the denominator is the union (pixels where either is not
+// background). The masks must have the same size (CADINSPECT_CHECK).
+MaskError PartMaskError(const cv::Mat& part_id_a, const cv::Mat& part_id_b);
+// Renders the CAD's part-id mask at cam_from_world and compares it with `reference_part_id`.
+MaskError PartMaskErrorAtPose(const Raycaster& raycaster, const Camera& camera,
+                              const Rigid3& cam_from_world, const cv::Mat& reference_part_id);
+// The paper's own definition on grey images: a pixel is unmatched when the grey values
+// differ by more than `threshold` (8-bit levels; CV_32F images in 0..1 are scaled by
+// 255); the denominator is every pixel of the captured image.
+MaskError GreyMaskError(const cv::Mat& captured, const cv::Mat& rendered, double threshold = 20);
+
+}  // namespace cadinspect

@@ -1,0 +1,171 @@
+#include "cadinspect/report/pore_report.h"
+
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <sstream>
+
+#include "cadinspect/report/report_html.h"
+#include "cadinspect/util/error.h"
+#include "cadinspect/util/files.h"
+
+namespace cadinspect {
+namespace {
+
+Json ScoreJson(const PoreScore& s) {
+  return {{"tp", s.tp}, {"fp", s.fp}, {"fn", s.fn}, {"precision", s.precision}, {"recall", s.recall}};
+}
+
+std::string Fixed(double v, int digits = 4) {
+  std::ostringstream o;
+  o.setf(std::ios::fixed);
+  o.precision(digits);
+  o << v;
+  return o.str();
+}
+
+}  // namespace
+
+Json PoreResultToJson(const RoboCamResult& r, const MeshScreenModel& nominal, const std::optional<std::set<int>>& truth) {
+  Json pores = Json::array();
+  for (const PoreDecision& p : r.pores) {
+    Json j = {{"id", p.id},
+              {"screen", nominal.assembly.parts[static_cast<std::size_t>(nominal.pores[static_cast<std::size_t>(p.id)].screen)].name},
+              {"position", {p.position_in_world.x(), p.position_in_world.y(), p.position_in_world.z()}},
+              {"inspected", p.inspected},
+              {"clogged", p.inspected ? Json(p.clogged) : Json(nullptr)},
+              {"observations", p.observations},
+              {"clogged_votes", p.clogged_votes},
+              {"measured_area_mm2", std::isfinite(p.measured_area_mm2) ? Json(p.measured_area_mm2) : Json(nullptr)}};
+    pores.push_back(j);
+  }
+  Json summary = {{"loop", ToString(r.loop)},
+                  {"pores", r.pores.size()},
+                  {"coverage", r.coverage},
+                  {"pore_coverage", r.pore_coverage},
+                  {"iterations", r.iterations},
+                  {"captures", r.captures},
+                  {"seconds", r.seconds}};
+  int decided_clogged = 0;
+  for (const PoreDecision& p : r.pores) decided_clogged += p.inspected && p.clogged;
+  summary["clogged"] = decided_clogged;
+  if (truth) {
+    const PoreScore s = ScoreAgainstTruth(r.pores, *truth);
+    summary["recall"] = s.recall;
+    summary["precision"] = s.precision;
+    summary["true_clogged"] = truth->size();
+    summary["by_id"] = ScoreJson(s);
+    summary["by_distance"] = ScoreJson(ScoreAggregation(r.by_distance, *truth));
+    summary["union"] = ScoreJson(ScoreAggregation(r.union_all, *truth));
+  } else {
+    summary["recall"] = nullptr;
+    summary["precision"] = nullptr;
+  }
+  Json screens = Json::array();
+  for (std::size_t s = 0; s < r.screens.size(); ++s)
+    screens.push_back({{"name", nominal.assembly.parts[s].name},
+                       {"poses", r.screens[s].poses.size()},
+                       {"coverage_after_each", r.screens[s].coverage},
+                       {"final_coverage", r.screens[s].final_coverage},
+                       {"stop", ToString(r.screens[s].stop)}});
+  Json images = Json::array();
+  for (const RoboCamImage& im : r.images)
+    images.push_back({{"screen", nominal.assembly.parts[static_cast<std::size_t>(im.screen)].name},
+                      {"iteration", im.iteration},
+                      {"pnp_ok", im.pnp_ok},
+                      {"pnp", im.pnp_message},
+                      {"rectification_mm", im.rectification_mm},
+                      {"rectangle", {im.rectangle.x, im.rectangle.y, im.rectangle.width, im.rectangle.height}},
+                      {"reference_pores", im.reference_pores},
+                      {"captured_pores", im.captured_pores},
+                      {"clogged", im.clogged},
+                      {"gate_px", im.gate_px}});
+  return {{"format", kPoresResultFormat}, {"summary", summary}, {"screens", screens}, {"images", images}, {"pores", pores}};
+}
+
+cv::Mat DrawPoreMap(const RoboCamResult& r, const MeshScreenModel& nominal, const std::optional<std::set<int>>& truth,
+                    int size_px) {
+  Eigen::AlignedBox2d box;
+  for (const Pore& p : nominal.pores) box.extend(p.centre_in_world.head<2>());
+  cv::Mat map(size_px, size_px, CV_8UC3, cv::Scalar(255, 255, 255));
+  if (box.isEmpty()) return map;
+  const double scale = 0.94 * size_px / std::max(box.sizes().x(), box.sizes().y());
+  const Eigen::Vector2d centre = box.center();
+  for (const PoreDecision& p : r.pores) {
+    const Eigen::Vector2d q = (p.position_in_world.head<2>() - centre) * scale;
+    const cv::Point at(static_cast<int>(std::lround(0.5 * size_px + q.x())), static_cast<int>(std::lround(0.5 * size_px - q.y())));
+    const bool clogged = truth && truth->count(p.id) > 0;
+    cv::Scalar colour(200, 200, 200);                                     // open, right
+    if (!p.inspected) colour = cv::Scalar(40, 40, 40);                    // not inspected
+    else if (p.clogged && (!truth || clogged)) colour = cv::Scalar(40, 170, 40);  // found
+    else if (p.clogged) colour = cv::Scalar(30, 30, 220);                 // false alarm
+    else if (clogged) colour = cv::Scalar(0, 140, 255);                   // missed
+    const int radius = (p.inspected && (p.clogged || clogged)) ? 3 : 1;
+    cv::circle(map, at, radius, colour, cv::FILLED, cv::LINE_AA);
+  }
+  return map;
+}
+
+void WritePoreReport(const std::filesystem::path& html, const RoboCamResult& r, const MeshScreenModel& nominal,
+                     const std::optional<std::set<int>>& truth, const std::string& title) {
+  std::ostringstream page;
+  page << "<!DOCTYPE html><html><head><meta charset=\"utf-8\"><title>" << EscapeHtml(title) << "</title><style>"
+       << "body{font-family:sans-serif;margin:1.5em;color:#222}table{border-collapse:collapse}"
+       << "td,th{border:1px solid #ccc;padding:3px 8px;text-align:right}th{background:#eee}"
+       << ".dot{display:inline-block;width:10px;height:10px;border-radius:5px;margin:0 4px}</style></head><body>";
+  page << "<h1>" << EscapeHtml(title) << "</h1>";
+  int clogged = 0;
+  for (const PoreDecision& p : r.pores) clogged += p.inspected && p.clogged;
+  page << "<p class=\"summary\">Loop <b>" << ToString(r.loop) << "</b>: " << r.pores.size() << " pores on "
+       << nominal.assembly.parts.size() << " screen(s), " << r.iterations << " poses, " << r.captures
+       << " images; coverage " << Fixed(r.coverage) << " of the screens' surface, " << Fixed(r.pore_coverage)
+       << " of the pores; " << clogged << " pores called clogged.</p>";
+  if (truth) {
+    page << "<h2>Precision and recall</h2><table><tr><th>joining</th><th>TP</th><th>FP</th><th>FN</th><th>precision</th>"
+            "<th>recall</th></tr>";
+    const std::pair<const char*, PoreScore> rows[] = {
+        {"by CAD pore id, majority vote", ScoreAgainstTruth(r.pores, *truth)},
+        {"by distance (the paper)", ScoreAggregation(r.by_distance, *truth)},
+        {"Union (repeats kept)", ScoreAggregation(r.union_all, *truth)}};
+    for (const auto& [name, s] : rows)
+      page << "<tr><td style=\"text-align:left\">" << name << "</td><td>" << s.tp << "</td><td>" << s.fp << "</td><td>"
+           << s.fn << "</td><td>" << Fixed(s.precision) << "</td><td>" << Fixed(s.recall) << "</td></tr>";
+    page << "</table><p>" << truth->size() << " pores were clogged in the simulated print.</p>";
+  }
+  page << "<h2>Coverage after each iteration</h2><table><tr><th>screen</th><th>poses</th><th>coverage after each pose</th>"
+          "<th>stop</th></tr>";
+  for (std::size_t s = 0; s < r.screens.size(); ++s) {
+    page << "<tr><td style=\"text-align:left\">" << EscapeHtml(nominal.assembly.parts[s].name) << "</td><td>"
+         << r.screens[s].poses.size() << "</td><td style=\"text-align:left\">";
+    for (double c : r.screens[s].coverage) page << Fixed(c, 3) << " ";
+    page << "</td><td>" << ToString(r.screens[s].stop) << "</td></tr>";
+  }
+  page << "</table>";
+  page << "<h2>Detections on the screens (seen from above)</h2><p>"
+       << "<span class=\"dot\" style=\"background:#28aa28\"></span>clogged, found "
+       << "<span class=\"dot\" style=\"background:#dc1e1e\"></span>called clogged, open "
+       << "<span class=\"dot\" style=\"background:#ff8c00\"></span>clogged, missed "
+       << "<span class=\"dot\" style=\"background:#c8c8c8\"></span>open "
+       << "<span class=\"dot\" style=\"background:#282828\"></span>not inspected</p>";
+  const cv::Mat map = DrawPoreMap(r, nominal, truth);
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", map, png)) throw RuntimeError("pore report: cannot encode the map as PNG");
+  page << "<img alt=\"pore map\" width=\"" << map.cols << "\" height=\"" << map.rows << "\" src=\"data:image/png;base64,"
+       << Base64Encode(std::string_view(reinterpret_cast<const char*>(png.data()), png.size())) << "\">";
+  page << "<h2>Images</h2><table><tr><th>screen</th><th>iteration</th><th>PnP</th><th>rectified by (mm)</th>"
+          "<th>rectangle</th><th>reference pores</th><th>captured pores</th><th>clogged</th></tr>";
+  for (const RoboCamImage& im : r.images)
+    page << "<tr><td style=\"text-align:left\">" << EscapeHtml(nominal.assembly.parts[static_cast<std::size_t>(im.screen)].name)
+         << "</td><td>" << im.iteration << "</td><td style=\"text-align:left\">" << (im.pnp_ok ? "ok: " : "failed: ")
+         << EscapeHtml(im.pnp_message) << "</td><td>" << Fixed(im.rectification_mm, 2) << "</td><td>"
+         << im.rectangle.width << "×" << im.rectangle.height << "</td><td>" << im.reference_pores << "</td><td>"
+         << im.captured_pores << "</td><td>" << im.clogged << "</td></tr>";
+  page << "</table><h2>Timings</h2><table><tr><th>stage</th><th>seconds</th></tr>";
+  for (const auto& [stage, seconds] : r.seconds)
+    page << "<tr><td style=\"text-align:left\">" << stage << "</td><td>" << Fixed(seconds, 3) << "</td></tr>";
+  page << "</table></body></html>\n";
+  WriteFileAtomically(html, page.str());
+}
+
+}  // namespace cadinspect
