@@ -43,11 +43,18 @@ PoreLoop ParsePoreLoop(const std::string& name);  // InputError for an unknown n
 
 struct RoboCamOptions {
   PoreLoop loop = PoreLoop::kRoboCam;
+  // T1 = 0.2 as the paper defines it (§4.3.2): the Euclidean distance between the
+  // reversed face normal and the camera axis, |(-n) - f| <= 0.2, i.e. within 11.5 degrees
+  // (1 - cos = T1^2 / 2 = 0.02). Beyond that the sheet's thickness hides much of each
+  // pore (0.6 mm deep, 0.6 mm wide): a cosine distance of 0.2 (37 degrees) let open
+  // pores vanish in the capture and be called clogged.
   CoverageOptions coverage = [] {
     CoverageOptions c;
-    c.max_iterations = 30;
+    c.max_iterations = 40;
     c.target_coverage = 0.995;
     c.min_gain = 1e-3;
+    c.inspectable.t1 = 0.2;
+    c.inspectable.metric = InspectableOptions::NormalMetric::kEuclidean;
     return c;
   }();
   GridPlanOptions grid;                // kExhaustiveGrid
@@ -57,7 +64,11 @@ struct RoboCamOptions {
     p.max_displacement_px = 0;
     return p;
   }();
-  InspectableRegionOptions region;     // T1 = 0.2 and the closing
+  InspectableRegionOptions region = [] {
+    InspectableRegionOptions r;
+    r.max_cosine_distance = 0.02;  // the paper's Euclidean T1 = 0.2 (above)
+    return r;
+  }();
   PoreExtractionOptions extraction;    // Otsu in the rectangle
   double gate_diameters = 1.0;         // matching gate, in pore diameters
   PoreAreaOptions area;
