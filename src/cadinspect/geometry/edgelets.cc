@@ -1,5 +1,7 @@
 #include "cadinspect/geometry/edgelets.h"
 
+#include <map>
+
 #include <cmath>
 #include <numbers>
 #include <unordered_map>
@@ -93,6 +95,18 @@ std::vector<Edgelet> SilhouetteEdgelets(const EdgeletModel& model, const Mesh& m
     SampleEdge(a, vertices[edge.b], e, model.options.spacing_mm, &out);
   }
   return out;
+}
+
+std::vector<std::shared_ptr<const EdgeletModel>> ComputeEdgeletModels(const Assembly& assembly,
+                                                                      const EdgeletOptions& options) {
+  std::map<const Mesh*, std::shared_ptr<const EdgeletModel>> cache;
+  std::vector<std::shared_ptr<const EdgeletModel>> models;
+  for (const Part& part : assembly.parts) {
+    auto& model = cache[part.mesh.get()];
+    if (!model) model = std::make_shared<const EdgeletModel>(ComputeEdgeletModel(*part.mesh, options));
+    models.push_back(model);
+  }
+  return models;
 }
 
 }  // namespace cadinspect

@@ -12,6 +12,7 @@
 #include <memory>
 #include <vector>
 
+#include "cadinspect/geometry/assembly.h"
 #include "cadinspect/geometry/mesh.h"
 
 namespace cadinspect {
@@ -48,6 +49,11 @@ struct EdgeletModel {
 };
 
 EdgeletModel ComputeEdgeletModel(const Mesh& mesh, const EdgeletOptions& options = {});
+
+// One model per part of an assembly, computed once per distinct mesh (parts that share
+// a mesh share its model).
+std::vector<std::shared_ptr<const EdgeletModel>> ComputeEdgeletModels(const Assembly& assembly,
+                                                                      const EdgeletOptions& options = {});
 
 // Silhouette edgelets for a viewer: `eye_in_part` is the camera centre (pinhole) in the
 // part frame; for a telecentric camera pass `direction_in_part` (the viewing direction)

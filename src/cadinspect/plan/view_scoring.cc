@@ -43,12 +43,7 @@ ViewScore ScoreNormaliser::Score(const ViewFigures& f, const ViewScoreOptions& o
 ViewEvaluator::ViewEvaluator(const Assembly& assembly, const Raycaster& raycaster, const ViewScoreOptions& options)
     : assembly_(assembly), raycaster_(raycaster), options_(options) {
   options_.Check();
-  std::map<const Mesh*, std::shared_ptr<const EdgeletModel>> cache;
-  for (const Part& part : assembly_.parts) {
-    auto& model = cache[part.mesh.get()];
-    if (!model) model = std::make_shared<const EdgeletModel>(ComputeEdgeletModel(*part.mesh, options_.edgelets));
-    models_.push_back(model);
-  }
+  models_ = ComputeEdgeletModels(assembly_, options_.edgelets);
 }
 
 ViewFigures ViewEvaluator::Evaluate(int element, const Camera& camera, const Rigid3& cam_from_world) const {

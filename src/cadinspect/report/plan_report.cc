@@ -90,14 +90,6 @@ void Text(cv::Mat& image, const std::string& text, const cv::Point& at, double s
   cv::putText(image, text, at, cv::FONT_HERSHEY_SIMPLEX, scale, colour, 1, cv::LINE_AA);
 }
 
-std::string PngDataUri(const cv::Mat& image) {
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", image, png, {cv::IMWRITE_PNG_COMPRESSION, 6}))
-    throw RuntimeError("plan report: cannot encode an image as PNG");
-  return "data:image/png;base64," +
-         Base64Encode(std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
-}
-
 std::string Img(const cv::Mat& image, const std::string& alt) {
   return "<img alt=\"" + EscapeHtml(alt) + "\" width=\"" + std::to_string(image.cols) + "\" height=\"" +
          std::to_string(image.rows) + "\" src=\"" + PngDataUri(image) + "\">";

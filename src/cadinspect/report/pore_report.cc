@@ -149,10 +149,8 @@ void WritePoreReport(const std::filesystem::path& html, const RoboCamResult& r, 
        << "<span class=\"dot\" style=\"background:#c8c8c8\"></span>open "
        << "<span class=\"dot\" style=\"background:#282828\"></span>not inspected</p>";
   const cv::Mat map = DrawPoreMap(r, nominal, truth);
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", map, png)) throw RuntimeError("pore report: cannot encode the map as PNG");
-  page << "<img alt=\"pore map\" width=\"" << map.cols << "\" height=\"" << map.rows << "\" src=\"data:image/png;base64,"
-       << Base64Encode(std::string_view(reinterpret_cast<const char*>(png.data()), png.size())) << "\">";
+  page << "<img alt=\"pore map\" width=\"" << map.cols << "\" height=\"" << map.rows << "\" src=\"" << PngDataUri(map)
+       << "\">";
   page << "<h2>Images</h2><table><tr><th>screen</th><th>iteration</th><th>PnP</th><th>rectified by (mm)</th>"
           "<th>rectangle</th><th>reference pores</th><th>captured pores</th><th>clogged</th></tr>";
   for (const RoboCamImage& im : r.images)

@@ -88,14 +88,6 @@ cv::Mat ViewFigure(const cv::Mat& grey, const std::vector<const ElementView*>& v
   return DrawEdgelets(small, pointers, report.edgelet_radius_px);
 }
 
-std::string PngDataUri(const cv::Mat& image) {
-  std::vector<uchar> png;
-  if (!cv::imencode(".png", image, png, {cv::IMWRITE_PNG_COMPRESSION, 6}))
-    throw RuntimeError("report.html: cannot encode a view image as PNG");
-  return "data:image/png;base64," +
-         Base64Encode(std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
-}
-
 }  // namespace
 
 void ReportOptions::Check() const {
@@ -247,6 +239,14 @@ void WriteAssemblyReport(const std::filesystem::path& path, const AssemblyInspec
                          const Dataset& dataset, const AssemblyInspectionOptions& options,
                          const ReportOptions& report) {
   WriteFileAtomically(path, AssemblyReportHtml(result, dataset, options, report));
+}
+
+std::string PngDataUri(const cv::Mat& image) {
+  std::vector<uchar> png;
+  if (!cv::imencode(".png", image, png, {cv::IMWRITE_PNG_COMPRESSION, 6}))
+    throw RuntimeError("report: cannot encode an image as PNG");
+  return "data:image/png;base64," +
+         Base64Encode(std::string_view(reinterpret_cast<const char*>(png.data()), png.size()));
 }
 
 }  // namespace cadinspect

@@ -10,6 +10,8 @@
 // considered grey) and the view's pose-refinement figures. All text is HTML-escaped.
 #pragma once
 
+#include <opencv2/core.hpp>
+
 #include <filesystem>
 #include <string>
 #include <string_view>
@@ -41,5 +43,6 @@ void WriteAssemblyReport(const std::filesystem::path& path, const AssemblyInspec
 // Helpers, public for tests.
 std::string EscapeHtml(std::string_view text);  // & < > " ' as entities
 std::string Base64Encode(std::string_view bytes);  // RFC 4648, with '=' padding
+std::string PngDataUri(const cv::Mat& image);      // "data:image/png;base64,..."; RuntimeError if it cannot encode
 
 }  // namespace cadinspect

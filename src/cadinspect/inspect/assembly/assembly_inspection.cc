@@ -37,12 +37,7 @@ void AssemblyInspectionOptions::Check() const {
 AssemblyInspector::AssemblyInspector(const Assembly& nominal, const AssemblyInspectionOptions& options)
     : assembly_(nominal), options_(options), raycaster_(std::make_unique<Raycaster>(nominal)) {
   options_.Check();
-  std::map<const Mesh*, std::shared_ptr<const EdgeletModel>> cache;
-  for (const Part& part : assembly_.parts) {
-    auto& model = cache[part.mesh.get()];
-    if (!model) model = std::make_shared<const EdgeletModel>(ComputeEdgeletModel(*part.mesh, options_.edgelets));
-    models_.push_back(model);
-  }
+  models_ = ComputeEdgeletModels(assembly_, options_.edgelets);
 }
 
 std::vector<Edgelet> AssemblyInspector::ViewEdgelets(int part_index, const Camera& camera,
