@@ -73,9 +73,19 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
       cv::Mat captured = acquire(pose.cam_from_world);
       ++out.captures;
       out.seconds["capture"] += Since(t);
+      // Model-based PnP; when it fails (repetitive pores can defeat the matching), once
+      // more with looser matching before giving the image up.
+      ModelPnpOptions relaxed = options.pnp;
+      relaxed.ratio = std::max(options.pnp.ratio, 0.9);
+      relaxed.ransac_reprojection_px = 2 * options.pnp.ransac_reprojection_px;
+      relaxed.ransac_iterations = 4 * options.pnp.ransac_iterations;
+      const auto estimate_pose = [&](const cv::Mat& image_in, const Rigid3& start) {
+        ModelPnpResult r = EstimatePoseModelPnp(image_in, camera, start, raycaster, options.pnp, reference_image);
+        if (!r.success) r = EstimatePoseModelPnp(image_in, camera, start, raycaster, relaxed, reference_image);
+        return r;
+      };
       t = Clock::now();
-      ModelPnpResult estimate =
-          EstimatePoseModelPnp(captured, camera, pose.cam_from_world, raycaster, options.pnp, reference_image);
+      ModelPnpResult estimate = estimate_pose(captured, pose.cam_from_world);
       image.pnp_seconds += Since(t);
       if (rectify && estimate.success) {
         const Rigid3 commanded =
@@ -88,14 +98,20 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
         ++out.captures;
         out.seconds["capture"] += Since(t);
         t = Clock::now();
-        estimate = EstimatePoseModelPnp(captured, camera, pose.cam_from_world, raycaster, options.pnp, reference_image);
+        estimate = estimate_pose(captured, pose.cam_from_world);
         image.pnp_seconds += Since(t);
       }
       out.seconds["pnp"] += image.pnp_seconds;
       image.pnp_ok = estimate.success;
       image.pnp_message = estimate.message;
       image.estimated_cam_from_world = estimate.cam_from_world;
-      const Rigid3& believed = estimate.cam_from_world;  // the planned pose when PnP failed
+      const Rigid3& believed = estimate.cam_from_world;
+      if (!estimate.success) {
+        // Where the image was taken is unknown: a reference at the planned pose would be
+        // 1-2 cm off and call open pores clogged. Nothing is inspected from this image.
+        out.images.push_back(image);
+        return cv::Mat(cv::Mat::zeros(plane_c.height(), plane_c.width(), CV_8U));
+      }
       // The reference at the believed pose.
       t = Clock::now();
       RenderOptions render;
@@ -112,11 +128,6 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
       cv::Mat image_mask = cv::Mat::zeros(camera.height(), camera.width(), CV_8U);
       if (!inspectable.empty()) {
         image.rectangle = inspectable.rectangle;
-        image_mask(inspectable.rectangle).setTo(1);
-        const PoreExtractionResult designed = ExtractPores(reference, inspectable.rectangle, options.extraction);
-        const PoreExtractionResult seen = ExtractPores(captured, inspectable.rectangle, options.extraction);
-        const std::vector<ReferencePoreLocation> located =
-            LocateReferencePores(designed, buffers, camera, believed, nominal);
         // The gate: one pore diameter in pixels at the rectangle's depth.
         std::vector<float> depths;
         const cv::Mat depth = buffers.depth(inspectable.rectangle);
@@ -126,10 +137,30 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
         double diameter_mm = 0;
         for (const Pore& p : nominal.pores) diameter_mm += p.diameter_mm;
         diameter_mm /= std::max<std::size_t>(1, nominal.pores.size());
+        double diameter_px = 0;
         if (!depths.empty()) {
           std::nth_element(depths.begin(), depths.begin() + static_cast<long>(depths.size() / 2), depths.end());
-          image.gate_px = options.gate_diameters * diameter_mm * camera.fx() / depths[depths.size() / 2];
+          diameter_px = diameter_mm * camera.fx() / depths[depths.size() / 2];
+          image.gate_px = options.gate_diameters * diameter_px;
         }
+        // Designed pores are taken from the rectangle less a margin (the gate and a pore),
+        // captured ones from the whole rectangle: a designed pore near the border keeps
+        // its captured partner even when that one lies a little further out. Without the
+        // margin a partner that touches the border is dropped and an open pore looks clogged.
+        const int margin = static_cast<int>(std::ceil(image.gate_px + diameter_px));
+        cv::Rect inner = inspectable.rectangle;
+        inner.x += margin;
+        inner.y += margin;
+        inner.width -= 2 * margin;
+        inner.height -= 2 * margin;
+        if (inner.width <= 0 || inner.height <= 0) inner = cv::Rect();
+        image.rectangle = inner;
+        if (inner.area() > 0) image_mask(inner).setTo(1);
+        const PoreExtractionResult designed = inner.area() > 0 ? ExtractPores(reference, inner, options.extraction)
+                                                               : PoreExtractionResult{};
+        const PoreExtractionResult seen = ExtractPores(captured, inspectable.rectangle, options.extraction);
+        const std::vector<ReferencePoreLocation> located =
+            LocateReferencePores(designed, buffers, camera, believed, nominal);
         PoreMatchingOptions matching;
         matching.gate_px = std::max(1.0, image.gate_px);
         const PoreMatchingResult matched = MatchPores(Centroids(designed.pores), Centroids(seen.pores), matching);

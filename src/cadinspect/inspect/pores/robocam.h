@@ -85,7 +85,7 @@ struct RoboCamImage {
   Rigid3 planned_cam_from_world;    // P_k
   Rigid3 commanded_cam_from_world;  // P_r (== P_k without physical rectification)
   Rigid3 estimated_cam_from_world;  // its model-based PnP pose, used for the reference
-  bool pnp_ok = false;
+  bool pnp_ok = false;       // false: the pose is unknown and the image was not inspected
   std::string pnp_message;
   double rectification_mm = 0;      // |P_r - P_k| (camera centres)
   cv::Rect rectangle;               // the inspectable rectangle (image pixels)
