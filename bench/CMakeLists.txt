@@ -23,3 +23,7 @@ target_link_libraries(reference_render_bench PRIVATE cadinspect_sim)
 add_executable(pore_matching_bench pore_matching_bench.cc)
 target_link_libraries(pore_matching_bench PRIVATE cadinspect_inspect_pores)
 target_compile_definitions(pore_matching_bench PRIVATE CADINSPECT_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# RoboCam coverage planning per iteration on Sample A (docs/BENCHMARKS.md).
+add_executable(coverage_bench coverage_bench.cc)
+target_link_libraries(coverage_bench PRIVATE cadinspect_plan cadinspect_sim)
