@@ -43,6 +43,7 @@ void RoboCamOptions::Check() const {
   area.Check();
   aggregation.Check();
   if (!(gate_diameters > 0 && gate_diameters <= 10)) throw InputError("<options>", "gate_diameters", "expected 0..10");
+  if (capture_retries < 0 || capture_retries > 10) throw InputError("<options>", "capture_retries", "expected 0..10");
 }
 
 RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, const AcquireFn& acquire,
@@ -58,8 +59,11 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
   for (int screen = 0; screen < static_cast<int>(nominal.assembly.parts.size()); ++screen) {
     CoverageScreen target;
     target.part = screen;
+    // What there is to inspect: the top face where it holds pores (the solid frame
+    // around them has none, and no camera sees pores through the walls or the bottom).
     if (screen < static_cast<int>(nominal.top_triangles.size()) && nominal.top_triangles[static_cast<std::size_t>(screen)])
-      target.triangles = *nominal.top_triangles[static_cast<std::size_t>(screen)];
+      for (int t : *nominal.top_triangles[static_cast<std::size_t>(screen)])
+        if (nominal.PoreOfTriangle(screen, t) >= 0) target.triangles.push_back(t);
     const PlaneC plane_c = ProjectToPlaneC(raycaster, target, options.coverage.plane_c);
     int iteration = 0;
     const InspectHook hook = [&](const CoveragePose& pose) -> cv::Mat {
@@ -87,9 +91,30 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
       t = Clock::now();
       ModelPnpResult estimate = estimate_pose(captured, pose.cam_from_world);
       image.pnp_seconds += Since(t);
+      Rigid3 commanded_for_estimate = pose.cam_from_world;  // what the arm was told for that image
+      // Still unknown: command the arm a little aside (5 mm, then 10 mm along the image's
+      // x axis; its error there differs a little) and try that image; the rectification
+      // below brings the camera back to P_k either way.
+      for (int retry = 1; retry <= options.capture_retries && !estimate.success; ++retry) {
+        const Rigid3 aside = Rigid3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-5.0 * retry, 0, 0)) * pose.cam_from_world;
+        auto t2 = Clock::now();
+        captured = acquire(aside);
+        ++out.captures;
+        out.seconds["capture"] += Since(t2);
+        t2 = Clock::now();
+        estimate = estimate_pose(captured, aside);
+        image.pnp_seconds += Since(t2);
+        commanded_for_estimate = aside;
+        ++image.retries;
+      }
       if (rectify && estimate.success) {
+        // The arm's error where it was sent (A) is taken as locally constant in the camera
+        // frame: reached P̂ = A E, so P_r = P_k E⁻¹ = P_k P̂⁻¹ A (RectifiedTarget when A = P_k).
+        const Rigid3 planned_world_from_cam = pose.cam_from_world.Inverse();
         const Rigid3 commanded =
-            RectifiedTarget(pose.cam_from_world.Inverse(), estimate.cam_from_world.Inverse()).Inverse();
+            commanded_for_estimate.matrix() == pose.cam_from_world.matrix()
+                ? RectifiedTarget(planned_world_from_cam, estimate.cam_from_world.Inverse()).Inverse()
+                : (planned_world_from_cam * estimate.cam_from_world * commanded_for_estimate.Inverse()).Inverse();
         image.commanded_cam_from_world = commanded;
         image.rectification_mm =
             (commanded.Inverse().translation() - pose.cam_from_world.Inverse().translation()).norm();

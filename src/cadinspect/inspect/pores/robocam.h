@@ -71,6 +71,7 @@ struct RoboCamOptions {
   }();
   PoreExtractionOptions extraction;    // Otsu in the rectangle
   double gate_diameters = 1.0;         // matching gate, in pore diameters
+  int capture_retries = 2;             // images taken a little aside when PnP cannot find the pose
   PoreAreaOptions area;
   AggregationOptions aggregation;
   BacklightOptions light;              // the reference's greys
@@ -88,6 +89,7 @@ struct RoboCamImage {
   bool pnp_ok = false;       // false: the pose is unknown and the image was not inspected
   std::string pnp_message;
   double rectification_mm = 0;      // |P_r - P_k| (camera centres)
+  int retries = 0;                  // images taken aside because PnP failed
   cv::Rect rectangle;               // the inspectable rectangle (image pixels)
   int reference_pores = 0, captured_pores = 0, clogged = 0;
   double gate_px = 0;
