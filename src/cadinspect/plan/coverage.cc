@@ -197,6 +197,19 @@ void Accumulate(const PlaneC& plane_c, const cv::Mat& report, CoveragePlan* plan
   plan->poses.push_back(*pose);
 }
 
+// Runs the inspect hook for a pose and adds its report to the plan; true (and stop =
+// kTargetReached) when the target coverage is reached.
+bool TakePose(const PlaneC& plane_c, const InspectHook& hook, const CoverageOptions& options, CoveragePose* pose,
+              CoveragePlan* plan) {
+  const Clock::time_point start = Clock::now();
+  const cv::Mat report = hook(*pose);
+  pose->inspect_seconds = SecondsSince(start);
+  Accumulate(plane_c, report, plan, pose);
+  if (plan->final_coverage < options.target_coverage) return false;
+  plan->stop = CoverageStop::kTargetReached;
+  return true;
+}
+
 InspectHook DefaultHook(const PlaneC& plane_c, const Raycaster& raycaster, const Camera& camera,
                         const InspectableOptions& options) {
   return [&plane_c, &raycaster, &camera, options](const CoveragePose& pose) {
@@ -223,14 +236,7 @@ CoveragePlan RunFixedPlan(const PlaneC& plane_c, const Raycaster& raycaster, con
   for (std::size_t i = 0; i < poses.size(); ++i) {
     CoveragePose pose = std::move(poses[i]);
     pose.iteration = static_cast<int>(i) + 1;
-    const Clock::time_point start = Clock::now();
-    const cv::Mat report = hook(pose);
-    pose.inspect_seconds = SecondsSince(start);
-    Accumulate(plane_c, report, &plan, &pose);
-    if (plan.final_coverage >= options.target_coverage) {
-      plan.stop = CoverageStop::kTargetReached;
-      break;
-    }
+    if (TakePose(plane_c, hook, options, &pose, &plan)) break;
   }
   return plan;
 }
@@ -546,14 +552,7 @@ CoveragePlan PlanCoverage(const PlaneC& plane_c, const Raycaster& raycaster, con
     CADINSPECT_CHECK(aimed) << "a window with grey pixels has a grey pixel";
     pose.cam_from_world = PoseLookingAt(plane_c, pose.target_in_world, pose.normal_in_world, options.camera_distance_mm);
     pose.plan_seconds = SecondsSince(start);
-    const Clock::time_point inspect_start = Clock::now();
-    const cv::Mat report = hook(pose);
-    pose.inspect_seconds = SecondsSince(inspect_start);
-    Accumulate(plane_c, report, &plan, &pose);
-    if (plan.final_coverage >= options.target_coverage) {
-      plan.stop = CoverageStop::kTargetReached;
-      break;
-    }
+    if (TakePose(plane_c, hook, options, &pose, &plan)) break;
     if (static_cast<double>(pose.newly_inspected_px) < options.min_gain * plane_c.screen_pixels) {
       plan.stop = CoverageStop::kNoGain;
       break;
