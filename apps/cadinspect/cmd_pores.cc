@@ -17,7 +17,7 @@ namespace cadinspect::app {
 Action RegisterPores(CLI::App& app) {
   struct Options {
     std::string sample = "b", shape, loop = "robocam", out;
-    double width = 40, height = 40, radius = 60;
+    double width = 40, height = 40, radius = 60, focal = 3000;
     std::uint64_t seed = 1;
     CloggingOptions clogging;
     PoreStationOptions station;
@@ -34,10 +34,13 @@ Action RegisterPores(CLI::App& app) {
   app.add_option("--singles", o->clogging.singles, "isolated clogged pores")->capture_default_str();
   app.add_option("--clusters", o->clogging.clusters, "clusters of clogged pores")->capture_default_str();
   app.add_option("--cluster-size", o->clogging.cluster_size, "pores per cluster")->capture_default_str();
+  app.add_option("--focal", o->focal, "focal length of the 2104 x 1560 camera, px (3000: a 140 x 104 mm view at 200 mm)")
+      ->capture_default_str();
   app.add_option("--seed", o->seed, "seed of the mold, the clogging and the noise")->capture_default_str();
   app.add_option("--out", o->out, "output folder for result.json and report.html")->required();
   app.add_flag("--overwrite", o->overwrite, "replace the files of an existing output folder");
   return [o]() {
+    if (!(o->focal >= 500 && o->focal <= 50000)) throw InputError("<options>", "--focal", "expected 500..50000 px");
     RoboCamOptions options;
     options.loop = ParsePoreLoop(o->loop);
     std::vector<ScreenOptions> screens;
@@ -70,7 +73,9 @@ Action RegisterPores(CLI::App& app) {
     const MeshScreenModel printed = MakeMeshScreenModel(screens, clogged);
     std::cout << "pores: " << nominal.assembly.parts.size() << " screen(s), " << nominal.pores.size() << " pores, "
               << nominal.TriangleCount() << " triangles; " << clogged.size() << " clogged in the simulated print\n";
-    const Camera camera = RoboCamCamera();
+    const Camera default_camera = RoboCamCamera();
+    const Camera camera = Camera::Pinhole(default_camera.width(), default_camera.height(), o->focal, o->focal,
+                                          default_camera.cx(), default_camera.cy());
     const PoreStation station(printed, camera, o->station);
     const RoboCamResult result =
         RunRoboCam(nominal, camera, [&](const Rigid3& pose) { return station.Capture(pose).image; }, options);

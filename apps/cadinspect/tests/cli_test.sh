@@ -89,6 +89,7 @@ done
 check pores-format 0 '"cadinspect.pores/1"' -- grep '"format"' "$work/pores/result.json"
 check pores-bad-shape 2 'shape' -- "$bin" pores --shape sphere --out "$work/pores2"
 check pores-bad-loop 2 'loop' -- "$bin" pores --loop fastest --out "$work/pores3"
+check pores-bad-focal 2 'focal' -- "$bin" pores --focal 10 --out "$work/pores4"
 check pores-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" pores --shape flat --width 24 --height 24 --out "$work/pores"
 
 shared=${CADINSPECT_SHARED_DIR:-$(dirname "$0")/../../../../shared}
