@@ -58,6 +58,12 @@ Json PoreResultToJson(const RoboCamResult& r, const MeshScreenModel& nominal, co
     summary["by_id"] = ScoreJson(s);
     summary["by_distance"] = ScoreJson(ScoreAggregation(r.by_distance, *truth));
     summary["union"] = ScoreJson(ScoreAggregation(r.union_all, *truth));
+    Json curve = Json::array();
+    for (std::size_t k = 0; k < r.sweep_thresholds.size() && k < r.sweep_by_id.size(); ++k) {
+      const PoreScore sk = ScoreAggregation(r.sweep_by_id[k], *truth);
+      curve.push_back({{"threshold", r.sweep_thresholds[k]}, {"precision", sk.precision}, {"recall", sk.recall}});
+    }
+    summary["precision_recall"] = curve;
   } else {
     summary["recall"] = nullptr;
     summary["precision"] = nullptr;
@@ -132,6 +138,31 @@ void WritePoreReport(const std::filesystem::path& html, const RoboCamResult& r, 
       page << "<tr><td style=\"text-align:left\">" << name << "</td><td>" << s.tp << "</td><td>" << s.fp << "</td><td>"
            << s.fn << "</td><td>" << Fixed(s.precision) << "</td><td>" << Fixed(s.recall) << "</td></tr>";
     page << "</table><p>" << truth->size() << " pores were clogged in the simulated print.</p>";
+    // The precision-recall sweep over the capture's threshold (the paper's figure 17).
+    if (!r.sweep_thresholds.empty() && r.sweep_by_id.size() == r.sweep_thresholds.size()) {
+      const int w = 420, h = 320, left = 50, bottom = 40;
+      cv::Mat plot(h, w, CV_8UC3, cv::Scalar(255, 255, 255));
+      const auto at = [&](double recall, double precision) {
+        return cv::Point(left + static_cast<int>(std::lround(recall * (w - left - 20))),
+                         h - bottom - static_cast<int>(std::lround(precision * (h - bottom - 20))));
+      };
+      cv::rectangle(plot, at(0, 0), at(1, 1), cv::Scalar(160, 160, 160));
+      cv::putText(plot, "recall", cv::Point(w / 2 - 20, h - 8), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(60, 60, 60));
+      cv::putText(plot, "precision", cv::Point(2, 14), cv::FONT_HERSHEY_SIMPLEX, 0.45, cv::Scalar(60, 60, 60));
+      cv::putText(plot, "0", at(0, 0) + cv::Point(-12, 14), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(60, 60, 60));
+      cv::putText(plot, "1", at(1, 0) + cv::Point(-4, 14), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(60, 60, 60));
+      cv::putText(plot, "1", at(0, 1) + cv::Point(-14, 4), cv::FONT_HERSHEY_SIMPLEX, 0.4, cv::Scalar(60, 60, 60));
+      page << "<h3>Precision and recall over the capture's threshold</h3><table><tr><th>threshold</th><th>precision</th>"
+              "<th>recall</th></tr>";
+      for (std::size_t k = 0; k < r.sweep_thresholds.size(); ++k) {
+        const PoreScore sk = ScoreAggregation(r.sweep_by_id[k], *truth);
+        cv::circle(plot, at(sk.recall, sk.precision), 4, cv::Scalar(200, 90, 20), cv::FILLED, cv::LINE_AA);
+        page << "<tr><td>" << Fixed(r.sweep_thresholds[k], 2) << "</td><td>" << Fixed(sk.precision) << "</td><td>"
+             << Fixed(sk.recall) << "</td></tr>";
+      }
+      page << "</table><img alt=\"precision-recall\" width=\"" << w << "\" height=\"" << h << "\" src=\""
+           << PngDataUri(plot) << "\">";
+    }
   }
   page << "<h2>Coverage after each iteration</h2><table><tr><th>screen</th><th>poses</th><th>coverage after each pose</th>"
           "<th>stop</th></tr>";

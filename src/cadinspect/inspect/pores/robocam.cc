@@ -44,6 +44,8 @@ void RoboCamOptions::Check() const {
   aggregation.Check();
   if (!(gate_diameters > 0 && gate_diameters <= 10)) throw InputError("<options>", "gate_diameters", "expected 0..10");
   if (capture_retries < 0 || capture_retries > 10) throw InputError("<options>", "capture_retries", "expected 0..10");
+  for (double t : sweep_thresholds)
+    if (!(t > 0 && t < 1)) throw InputError("<options>", "sweep_thresholds", "expected grey levels between 0 and 1");
 }
 
 RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, const AcquireFn& acquire,
@@ -53,6 +55,8 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
   out.loop = options.loop;
   for (const char* stage : {"plan", "capture", "pnp", "render", "inspect", "aggregate"}) out.seconds[stage] = 0;
   const Raycaster raycaster(nominal.assembly);
+  out.sweep_thresholds = options.sweep_thresholds;
+  std::vector<std::vector<PoreObservation>> sweep(options.sweep_thresholds.size());
   const bool rectify = options.loop != PoreLoop::kDigitalOnly;
   const auto reference_image = [&](const Rigid3& pose) { return RenderBacklit(raycaster, camera, pose, options.light); };
   long long screen_pixels = 0, inspected_pixels = 0;
@@ -211,6 +215,22 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
           image.clogged += o.clogged;
           out.observations.push_back(o);
         }
+        // The same designed pores against the capture thresholded at each sweep level.
+        for (std::size_t k = 0; k < options.sweep_thresholds.size(); ++k) {
+          PoreExtractionOptions fixed = options.extraction;
+          fixed.method = PoreExtractionOptions::Threshold::kFixed;
+          fixed.threshold = options.sweep_thresholds[k];
+          const PoreExtractionResult seen_k = ExtractPores(captured, inspectable.rectangle, fixed);
+          const PoreMatchingResult matched_k = MatchPores(Centroids(designed.pores), Centroids(seen_k.pores), matching);
+          for (std::size_t i = 0; i < designed.pores.size(); ++i) {
+            if (located[i].pore_id < 0) continue;
+            PoreObservation o;
+            o.image = image_index;
+            o.pore_id = located[i].pore_id;
+            o.clogged = matched_k.captured_of_designed[i] < 0;
+            sweep[k].push_back(o);
+          }
+        }
       }
       image.inspect_seconds = Since(t);
       out.seconds["inspect"] += image.inspect_seconds;
@@ -243,6 +263,7 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
   out.by_id = AggregateByPoreId(out.observations, options.aggregation);
   out.by_distance = AggregateByDistance(out.observations, options.aggregation);
   out.union_all = AggregateUnion(out.observations);
+  for (const auto& observations : sweep) out.sweep_by_id.push_back(AggregateByPoreId(observations, options.aggregation));
   out.pores.resize(nominal.pores.size());
   for (std::size_t i = 0; i < nominal.pores.size(); ++i) {
     out.pores[i].id = static_cast<int>(i);

@@ -72,6 +72,10 @@ struct RoboCamOptions {
   PoreExtractionOptions extraction;    // Otsu in the rectangle
   double gate_diameters = 1.0;         // matching gate, in pore diameters
   int capture_retries = 2;             // images taken a little aside when PnP cannot find the pose
+  // The precision-recall sweep (§5.3.2, figure 17): the captured pores are extracted
+  // again at each of these fixed thresholds (grey 0..1) and matched and joined by id as
+  // the main decision is; the report scores each against the truth when it is known.
+  std::vector<double> sweep_thresholds = {0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.85, 0.9};
   PoreAreaOptions area;
   AggregationOptions aggregation;
   BacklightOptions light;              // the reference's greys
@@ -113,6 +117,8 @@ struct RoboCamResult {
   std::vector<RoboCamImage> images;
   std::vector<PoreObservation> observations;
   AggregationResult by_id, by_distance, union_all;
+  std::vector<double> sweep_thresholds;            // RoboCamOptions::sweep_thresholds
+  std::vector<AggregationResult> sweep_by_id;      // the by-id vote at each of them
   double coverage = 0;          // plane-C pixels inspected / screen pixels, over all screens
   double pore_coverage = 0;     // pores inspected at least once / all pores
   int iterations = 0;           // poses over all screens

@@ -43,8 +43,24 @@ TEST(RoboCamTest, FlatScreenEndToEnd) {
     std::printf("  screen %d it %d pnp %d (%s) rect %dx%d ref %d seen %d clogged %d gate %.1f rectified %.2f mm\n",
                 im.screen, im.iteration, im.pnp_ok, im.pnp_message.c_str(), im.rectangle.width, im.rectangle.height,
                 im.reference_pores, im.captured_pores, im.clogged, im.gate_px, im.rectification_mm);
+  for (std::size_t k = 0; k < run.result.sweep_thresholds.size(); ++k) {
+    const PoreScore sk = ScoreAggregation(run.result.sweep_by_id[k], run.clogged);
+    std::printf("  sweep %.2f: precision %.4f recall %.4f\n", run.result.sweep_thresholds[k], sk.precision, sk.recall);
+  }
   EXPECT_GE(score.recall, 0.98);
   EXPECT_GE(score.precision, 0.98);
+  // The threshold sweep: mid-grey thresholds give the same answer; one at the material's
+  // grey (0.3: material 0.18-0.30 plus noise) joins material into pores and calls open
+  // pores clogged.
+  ASSERT_EQ(run.result.sweep_by_id.size(), run.result.sweep_thresholds.size());
+  for (std::size_t k = 0; k < run.result.sweep_thresholds.size(); ++k) {
+    const PoreScore sk = ScoreAggregation(run.result.sweep_by_id[k], run.clogged);
+    if (run.result.sweep_thresholds[k] >= 0.45 && run.result.sweep_thresholds[k] <= 0.85) {
+      EXPECT_GE(sk.precision, 0.98) << run.result.sweep_thresholds[k];
+      EXPECT_GE(sk.recall, 0.98) << run.result.sweep_thresholds[k];
+    }
+    if (run.result.sweep_thresholds[k] <= 0.3) EXPECT_LT(sk.precision, 0.5) << run.result.sweep_thresholds[k];
+  }
   EXPECT_GE(run.result.pore_coverage, 0.98);
 }
 
