@@ -7,6 +7,7 @@
 #include "commands.h"
 #include "cadinspect/inspect/pores/robocam.h"
 #include "cadinspect/report/pore_report.h"
+#include "cadinspect/sim/mesh_screen_files.h"
 #include "cadinspect/sim/pore_station.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/files.h"
@@ -16,7 +17,7 @@ namespace cadinspect::app {
 
 Action RegisterPores(CLI::App& app) {
   struct Options {
-    std::string sample = "b", shape, loop = "robocam", out;
+    std::string sample = "b", shape, loop = "robocam", out, pore_list, printed, export_folder;
     double width = 40, height = 40, radius = 60, focal = 3000;
     std::uint64_t seed = 1;
     CloggingOptions clogging;
@@ -30,6 +31,13 @@ Action RegisterPores(CLI::App& app) {
   app.add_option("--width", o->width, "with --shape: width, mm")->capture_default_str();
   app.add_option("--height", o->height, "with --shape: height, mm")->capture_default_str();
   app.add_option("--radius", o->radius, "with --shape cylinder or saddle: radius, mm")->capture_default_str();
+  app.add_option("--pore-list", o->pore_list,
+                 "instead of a generated mold, screens from files: a pores.json (docs/PORES.md) with its STL meshes");
+  app.add_option("--printed", o->printed,
+                 "with --pore-list: the pores.json of the mold as printed (its meshes are imaged; its \"clogged\" "
+                 "is the truth); default: the --pore-list mold, unclogged");
+  app.add_option("--export", o->export_folder,
+                 "write the generated mold as files: DIR/nominal/ and DIR/printed/ (pores.json + STL), then inspect");
   app.add_option("--loop", o->loop, "robocam, digital_only, exhaustive_grid or offline_blocks")->capture_default_str();
   app.add_option("--singles", o->clogging.singles, "isolated clogged pores")->capture_default_str();
   app.add_option("--clusters", o->clogging.clusters, "clusters of clogged pores")->capture_default_str();
@@ -43,6 +51,10 @@ Action RegisterPores(CLI::App& app) {
     if (!(o->focal >= 500 && o->focal <= 50000)) throw InputError("<options>", "--focal", "expected 500..50000 px");
     RoboCamOptions options;
     options.loop = ParsePoreLoop(o->loop);
+    if (o->pore_list.empty() && !o->printed.empty())
+      throw InputError("<options>", "--printed", "expected with --pore-list");
+    if (!o->pore_list.empty() && (!o->shape.empty() || !o->export_folder.empty()))
+      throw InputError("<options>", "--pore-list", "expected without --shape and --export");
     std::vector<ScreenOptions> screens;
     if (!o->shape.empty()) {
       ScreenOptions s;
@@ -54,8 +66,6 @@ Action RegisterPores(CLI::App& app) {
       s.width_mm = o->width;
       s.height_mm = o->height;
       s.radius_mm = o->radius;
-      s.pitch_mm = 1.1;
-      s.pore_sides = 16;
       s.seed = o->seed;
       screens.push_back(s);
     } else if (o->sample == "a" || o->sample == "A") {
@@ -67,10 +77,33 @@ Action RegisterPores(CLI::App& app) {
     }
     o->clogging.seed = o->seed;
     o->station.seed = o->seed;
-    PrepareOutputFolder(o->out, o->overwrite);
-    const MeshScreenModel nominal = MakeMeshScreenModel(screens);
-    const std::set<int> clogged = ChooseCloggedPores(nominal, o->clogging);
-    const MeshScreenModel printed = MakeMeshScreenModel(screens, clogged);
+    MeshScreenModel nominal, printed;
+    std::set<int> clogged;
+    if (!o->pore_list.empty()) {
+      // Read both before writing anything.
+      MeshScreenFiles read = ReadMeshScreenFiles(o->pore_list);
+      if (!o->printed.empty()) {
+        MeshScreenFiles truth = ReadMeshScreenFiles(o->printed);
+        if (truth.model.pores.size() != read.model.pores.size())
+          throw InputError(o->printed, "pores", "expected the same pores as --pore-list");
+        printed = std::move(truth.model);
+        clogged = std::move(truth.clogged);
+      } else {
+        printed = read.model;
+      }
+      nominal = std::move(read.model);
+      PrepareOutputFolder(o->out, o->overwrite);
+    } else {
+      PrepareOutputFolder(o->out, o->overwrite);
+      nominal = MakeMeshScreenModel(screens);
+      clogged = ChooseCloggedPores(nominal, o->clogging);
+      printed = MakeMeshScreenModel(screens, clogged);
+      if (!o->export_folder.empty()) {
+        CheckOutputFolder(o->export_folder, o->overwrite);
+        WriteMeshScreenFiles(nominal, std::filesystem::path(o->export_folder) / "nominal");
+        WriteMeshScreenFiles(printed, std::filesystem::path(o->export_folder) / "printed", clogged);
+      }
+    }
     std::cout << "pores: " << nominal.assembly.parts.size() << " screen(s), " << nominal.pores.size() << " pores, "
               << nominal.TriangleCount() << " triangles; " << clogged.size() << " clogged in the simulated print\n";
     const Camera default_camera = RoboCamCamera();

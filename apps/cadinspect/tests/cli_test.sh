@@ -90,6 +90,14 @@ check pores-format 0 '"cadinspect.pores/1"' -- grep '"format"' "$work/pores/resu
 check pores-bad-shape 2 'shape' -- "$bin" pores --shape sphere --out "$work/pores2"
 check pores-bad-loop 2 'loop' -- "$bin" pores --loop fastest --out "$work/pores3"
 check pores-bad-focal 2 'focal' -- "$bin" pores --focal 10 --out "$work/pores4"
+check pores-export 0 'wrote' -- "$bin" pores --shape flat --width 24 --height 24 --singles 10 --clusters 2 --cluster-size 4 --export "$work/mold" --out "$work/pores5"
+for f in nominal/pores.json nominal/flat.stl printed/pores.json printed/flat.stl; do
+  if [ -s "$work/mold/$f" ]; then pass "pores --export wrote $f"; else fail "pores --export did not write $f"; fi
+done
+check pores-from-files 0 'recall 1.0000, precision 1.0000' -- "$bin" pores --pore-list "$work/mold/nominal/pores.json" --printed "$work/mold/printed/pores.json" --out "$work/pores6"
+check pores-printed-alone 2 'printed' -- "$bin" pores --printed "$work/mold/printed/pores.json" --out "$work/pores7"
+sed 's/"cadinspect.pore-list\/1"/"cadinspect.pore-list\/0"/' "$work/mold/nominal/pores.json" > "$work/mold/nominal/bad.json"
+check pores-bad-list 2 'bad.json.*format' -- "$bin" pores --pore-list "$work/mold/nominal/bad.json" --out "$work/pores8"
 check pores-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" pores --shape flat --width 24 --height 24 --out "$work/pores"
 
 shared=${CADINSPECT_SHARED_DIR:-$(dirname "$0")/../../../../shared}

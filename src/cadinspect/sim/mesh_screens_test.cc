@@ -1,9 +1,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <iterator>
 #include <numbers>
 
+#include "cadinspect/sim/mesh_screen_files.h"
 #include "cadinspect/sim/mesh_screens.h"
+#include "cadinspect/testing/testing.h"
 #include "cadinspect/util/error.h"
 
 namespace cadinspect {
@@ -163,6 +167,67 @@ TEST(MeshScreenTest, BadOptionsNameTheField) {
   o = SmallFlat();
   o.pore_sides = 12;
   EXPECT_THROW(MakeMeshScreen(o), InputError);
+}
+
+TEST(MeshScreenFilesTest, WrittenAndReadBackTheSamePoresAndCells) {
+  testing::TempDir dir;
+  ScreenOptions flat = SmallFlat();
+  ScreenOptions curved = SmallFlat();
+  curved.name = "curved";
+  curved.shape = ScreenShape::kCylinder;
+  curved.radius_mm = 30;
+  curved.world_from_screen = Rigid3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(40, 0, 0));
+  const MeshScreenModel model = MakeMeshScreenModel({flat, curved});
+  WriteMeshScreenFiles(model, dir.path() / "mold", {3, 7});
+  const MeshScreenFiles read = ReadMeshScreenFiles(dir.path() / "mold" / "pores.json");
+  EXPECT_EQ(read.clogged, (std::set<int>{3, 7}));
+  ASSERT_EQ(read.model.pores.size(), model.pores.size());
+  ASSERT_EQ(read.model.assembly.parts.size(), 2u);
+  for (std::size_t i = 0; i < model.pores.size(); ++i) {
+    EXPECT_LT((read.model.pores[i].centre_in_world - model.pores[i].centre_in_world).norm(), 1e-9);
+    EXPECT_EQ(read.model.pores[i].screen, model.pores[i].screen);
+  }
+  // Every triangle goes to the pore it was generated for (border triangles may join a
+  // pore near them; pore triangles must not change pore).
+  for (std::size_t s = 0; s < 2; ++s) {
+    ASSERT_EQ(read.model.assembly.parts[s].mesh->triangle_count(), model.assembly.parts[s].mesh->triangle_count());
+    int pore_triangles = 0, same = 0;
+    for (int t = 0; t < static_cast<int>(model.assembly.parts[s].mesh->triangle_count()); ++t) {
+      const int generated = model.PoreOfTriangle(static_cast<int>(s), t);
+      if (generated < 0) continue;
+      ++pore_triangles;
+      same += read.model.PoreOfTriangle(static_cast<int>(s), t) == generated;
+    }
+    EXPECT_GE(same, 0.99 * pore_triangles) << s;
+    // The top faces found from the geometry hold the generated pore-bearing top faces.
+    const std::set<int> found(read.model.top_triangles[s]->begin(), read.model.top_triangles[s]->end());
+    int generated_top = 0, kept = 0;
+    for (int t : *model.top_triangles[s]) {
+      if (model.PoreOfTriangle(static_cast<int>(s), t) < 0) continue;
+      ++generated_top;
+      kept += found.count(t) > 0;
+    }
+    EXPECT_GE(kept, 0.98 * generated_top) << s;
+  }
+  // Bad input names the file and the key.
+  const std::filesystem::path bad = dir.path() / "mold" / "bad.json";
+  std::filesystem::copy_file(dir.path() / "mold" / "pores.json", bad);
+  std::string text;
+  {
+    std::ifstream in(bad);
+    text.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const auto at = text.find("\"screen\": \"curved\"");
+  ASSERT_NE(at, std::string::npos);
+  text.replace(at, std::string("\"screen\": \"curved\"").size(), "\"screen\": \"nope\"");
+  { std::ofstream(bad) << text; }
+  try {
+    ReadMeshScreenFiles(bad);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.json"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("screen"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace
