@@ -82,6 +82,7 @@ Json PoreResultToJson(const RoboCamResult& r, const MeshScreenModel& nominal, co
                       {"pnp_ok", im.pnp_ok},
                       {"pnp", im.pnp_message},
                       {"rectification_mm", im.rectification_mm},
+                      {"mask_error", im.mask_error},
                       {"rectangle", {im.rectangle.x, im.rectangle.y, im.rectangle.width, im.rectangle.height}},
                       {"reference_pores", im.reference_pores},
                       {"captured_pores", im.captured_pores},
@@ -182,12 +183,13 @@ void WritePoreReport(const std::filesystem::path& html, const RoboCamResult& r, 
   const cv::Mat map = DrawPoreMap(r, nominal, truth);
   page << "<img alt=\"pore map\" width=\"" << map.cols << "\" height=\"" << map.rows << "\" src=\"" << PngDataUri(map)
        << "\">";
-  page << "<h2>Images</h2><table><tr><th>screen</th><th>iteration</th><th>PnP</th><th>rectified by (mm)</th>"
+  page << "<h2>Images</h2><table><tr><th>screen</th><th>iteration</th><th>PnP</th><th>rectified by (mm)</th><th>mask error</th>"
           "<th>rectangle</th><th>reference pores</th><th>captured pores</th><th>clogged</th></tr>";
   for (const RoboCamImage& im : r.images)
     page << "<tr><td style=\"text-align:left\">" << EscapeHtml(nominal.assembly.parts[static_cast<std::size_t>(im.screen)].name)
          << "</td><td>" << im.iteration << "</td><td style=\"text-align:left\">" << (im.pnp_ok ? "ok: " : "failed: ")
          << EscapeHtml(im.pnp_message) << "</td><td>" << Fixed(im.rectification_mm, 2) << "</td><td>"
+         << Fixed(im.mask_error, 4) << "</td><td>"
          << im.rectangle.width << "×" << im.rectangle.height << "</td><td>" << im.reference_pores << "</td><td>"
          << im.captured_pores << "</td><td>" << im.clogged << "</td></tr>";
   page << "</table><h2>Timings</h2><table><tr><th>stage</th><th>seconds</th></tr>";

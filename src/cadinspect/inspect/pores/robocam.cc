@@ -148,6 +148,7 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
       const RenderBuffers buffers = Render(raycaster, camera, believed, render);
       const cv::Mat reference = BacklitFromBuffers(buffers.part_id, buffers.normal, options.light);
       image.render_seconds = Since(t);
+      image.mask_error = GreyMaskError(captured, reference).error;  // the pose-quality figure
       out.seconds["render"] += image.render_seconds;
       // Inspect the rectangle.
       t = Clock::now();

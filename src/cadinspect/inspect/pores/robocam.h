@@ -94,6 +94,7 @@ struct RoboCamImage {
   std::string pnp_message;
   double rectification_mm = 0;      // |P_r - P_k| (camera centres)
   int retries = 0;                  // images taken aside because PnP failed
+  double mask_error = 0;            // §5.2.1: grey pixels differing by > 20 levels between capture and reference
   cv::Rect rectangle;               // the inspectable rectangle (image pixels)
   int reference_pores = 0, captured_pores = 0, clogged = 0;
   double gate_px = 0;

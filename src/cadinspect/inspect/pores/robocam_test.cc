@@ -62,6 +62,12 @@ TEST(RoboCamTest, FlatScreenEndToEnd) {
     if (run.result.sweep_thresholds[k] <= 0.3) EXPECT_LT(sk.precision, 0.5) << run.result.sweep_thresholds[k];
   }
   EXPECT_GE(run.result.pore_coverage, 0.98);
+  // The pose-quality figure (§5.2.1): the reference at the PnP pose agrees with the
+  // capture almost everywhere (blur and noise only).
+  for (const RoboCamImage& im : run.result.images) {
+    EXPECT_TRUE(im.pnp_ok);
+    EXPECT_LT(im.mask_error, 0.05) << im.iteration;
+  }
 }
 
 }  // namespace
