@@ -60,6 +60,9 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
   const bool rectify = options.loop != PoreLoop::kDigitalOnly;
   const auto reference_image = [&](const Rigid3& pose) { return RenderBacklit(raycaster, camera, pose, options.light); };
   long long screen_pixels = 0, inspected_pixels = 0;
+  double diameter_mm = 0;  // the mean designed pore diameter, for the matching gate
+  for (const Pore& p : nominal.pores) diameter_mm += p.diameter_mm;
+  diameter_mm /= static_cast<double>(std::max<std::size_t>(1, nominal.pores.size()));
   for (int screen = 0; screen < static_cast<int>(nominal.assembly.parts.size()); ++screen) {
     CoverageScreen target;
     target.part = screen;
@@ -157,16 +160,12 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
       const InspectableRegion inspectable = FindInspectableRegion(buffers, region);
       cv::Mat image_mask = cv::Mat::zeros(camera.height(), camera.width(), CV_8U);
       if (!inspectable.empty()) {
-        image.rectangle = inspectable.rectangle;
         // The gate: one pore diameter in pixels at the rectangle's depth.
         std::vector<float> depths;
         const cv::Mat depth = buffers.depth(inspectable.rectangle);
         for (int y = 0; y < depth.rows; y += 4)
           for (int x = 0; x < depth.cols; x += 4)
             if (depth.at<float>(y, x) > 0) depths.push_back(depth.at<float>(y, x));
-        double diameter_mm = 0;
-        for (const Pore& p : nominal.pores) diameter_mm += p.diameter_mm;
-        diameter_mm /= std::max<std::size_t>(1, nominal.pores.size());
         double diameter_px = 0;
         if (!depths.empty()) {
           std::nth_element(depths.begin(), depths.begin() + static_cast<long>(depths.size() / 2), depths.end());
