@@ -189,6 +189,19 @@ void Accumulate(const PlaneC& plane_c, const cv::Mat& report, CoveragePlan* plan
   }
   plan->inspected_pixels += added;
   pose->newly_inspected_px = added;
+  // The overlap rate of figure 12(b): the window's screen pixels the image inspected.
+  const cv::Rect window = pose->window & cv::Rect(0, 0, plane_c.width(), plane_c.height());
+  long long in_window = 0, covered = 0;
+  for (int y = window.y; y < window.y + window.height; ++y) {
+    const std::uint8_t* screen = plane_c.screen.ptr<std::uint8_t>(y);
+    const std::uint8_t* seen = report.ptr<std::uint8_t>(y);
+    for (int x = window.x; x < window.x + window.width; ++x)
+      if (screen[x]) {
+        ++in_window;
+        covered += seen[x] != 0;
+      }
+  }
+  pose->window_overlap = in_window > 0 ? static_cast<double>(covered) / static_cast<double>(in_window) : 0.0;
   pose->coverage = plane_c.screen_pixels > 0 ? static_cast<double>(plan->inspected_pixels) / plane_c.screen_pixels : 1.0;
   plan->coverage.push_back(pose->coverage);
   plan->final_coverage = pose->coverage;
@@ -202,8 +215,12 @@ void Accumulate(const PlaneC& plane_c, const cv::Mat& report, CoveragePlan* plan
 bool TakePose(const PlaneC& plane_c, const InspectHook& hook, const CoverageOptions& options, CoveragePose* pose,
               CoveragePlan* plan) {
   const Clock::time_point start = Clock::now();
-  const cv::Mat report = hook(*pose);
+  cv::Mat report = hook(*pose);
   pose->inspect_seconds = SecondsSince(start);
+  if (report.empty()) {  // the image could not be used (InspectHook)
+    pose->failed = true;
+    report = cv::Mat::zeros(plane_c.height(), plane_c.width(), CV_8UC1);
+  }
   Accumulate(plane_c, report, plan, pose);
   if (plan->final_coverage < options.target_coverage) return false;
   plan->stop = CoverageStop::kTargetReached;
@@ -293,6 +310,7 @@ void CoverageOptions::Check() const {
     throw InputError("<options>", "target_coverage", "expected 0 < target_coverage <= 1");
   if (!(min_gain >= 0 && min_gain <= 1)) throw InputError("<options>", "min_gain", "expected 0 <= min_gain <= 1");
   if (!(max_iterations >= 1)) throw InputError("<options>", "max_iterations", "expected >= 1");
+  if (!(max_failed_poses >= 0)) throw InputError("<options>", "max_failed_poses", "expected >= 0");
 }
 
 void GridPlanOptions::Check() const {
@@ -307,6 +325,7 @@ std::string ToString(CoverageStop stop) {
   switch (stop) {
     case CoverageStop::kTargetReached: return "target_reached";
     case CoverageStop::kNoGain: return "no_gain";
+    case CoverageStop::kGivenUp: return "given_up";
     case CoverageStop::kMaxIterations: return "max_iterations";
     case CoverageStop::kNothingLeft: return "nothing_left";
   }
@@ -537,22 +556,40 @@ CoveragePlan PlanCoverage(const PlaneC& plane_c, const Raycaster& raycaster, con
   const InspectHook hook = inspect ? inspect : DefaultHook(plane_c, raycaster, camera, options.inspectable);
   CoveragePlan plan = StartPlan(plane_c, "robocam");
   plan.stop = CoverageStop::kMaxIterations;
+  // Windows whose image could not be used are given up: the next window is chosen as if
+  // they were inspected, but they do not count as coverage.
+  cv::Mat given_up = cv::Mat::zeros(plane_c.height(), plane_c.width(), CV_8UC1);
+  int failures = 0;
   for (int k = 1; k <= options.max_iterations; ++k) {
     const Clock::time_point start = Clock::now();
-    const WindowChoice window = SelectWindow(plane_c.screen, plan.inspected, options.window_px, options.growth);
+    const cv::Mat done = failures > 0 ? cv::Mat(plan.inspected | given_up) : plan.inspected;
+    const WindowChoice window = SelectWindow(plane_c.screen, done, options.window_px, options.growth);
     if (!window.found) {
-      plan.stop = CoverageStop::kNothingLeft;
+      plan.stop = failures > 0 ? CoverageStop::kGivenUp : CoverageStop::kNothingLeft;
       break;
     }
     CoveragePose pose;
     pose.iteration = k;
     pose.window = window.rect;
     pose.window_uninspected_px = window.uninspected_px;
-    const bool aimed = AimAtRect(plane_c, raycaster, window.rect, Uninspected(plane_c, plan.inspected), &pose);
+    const bool aimed = AimAtRect(plane_c, raycaster, window.rect, Uninspected(plane_c, done), &pose);
     CADINSPECT_CHECK(aimed) << "a window with grey pixels has a grey pixel";
     pose.cam_from_world = PoseLookingAt(plane_c, pose.target_in_world, pose.normal_in_world, options.camera_distance_mm);
     pose.plan_seconds = SecondsSince(start);
     if (TakePose(plane_c, hook, options, &pose, &plan)) break;
+    if (plan.poses.back().failed) {
+      // Give up the window near where the camera aimed (at most 4W x 4W of it: the first
+      // window is the whole screen, and the rest of it may well be reachable).
+      const int half = 2 * options.window_px;
+      const cv::Rect near_aim =
+          cv::Rect(pose.aim_px.x() - half, pose.aim_px.y() - half, 2 * half + 1, 2 * half + 1) & window.rect;
+      given_up(near_aim) |= plane_c.screen(near_aim);
+      if (++failures > options.max_failed_poses) {
+        plan.stop = CoverageStop::kGivenUp;
+        break;
+      }
+      continue;
+    }
     if (static_cast<double>(pose.newly_inspected_px) < options.min_gain * plane_c.screen_pixels) {
       plan.stop = CoverageStop::kNoGain;
       break;

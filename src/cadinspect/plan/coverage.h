@@ -175,6 +175,7 @@ struct CoverageOptions {
   double target_coverage = 0.999;   // stop when coverage reaches this
   double min_gain = 1e-3;           // stop when one iteration adds less coverage than this
   int max_iterations = 50;
+  int max_failed_poses = 5;         // images the hook could not use (InspectHook) before the loop gives up
 
   void Check() const;
 };
@@ -188,7 +189,9 @@ struct CoveragePose {
   int window_uninspected_px = 0;
   Eigen::Vector2i aim_px = Eigen::Vector2i::Zero();  // the plane-C pixel that was ray cast
   bool aim_at_centre = true;  // false when the centre missed and the nearest grey pixel was cast
+  bool failed = false;         // the hook could not use the image (it returned an empty Mat)
   int newly_inspected_px = 0;  // the hook's report, less what was inspected before
+  double window_overlap = 0.0; // figure 12(b): share of w_k's screen pixels the hook's report covers
   double coverage = 0.0;       // after this pose
   double plan_seconds = 0.0;     // choosing w_k and the pose
   double inspect_seconds = 0.0;  // the inspect hook
@@ -199,6 +202,7 @@ enum class CoverageStop {
   kNoGain,         // the last iteration added less than min_gain
   kMaxIterations,  // max_iterations poses (for baselines: the plan ran out)
   kNothingLeft,    // no uninspected screen pixel left
+  kGivenUp,        // what is left are windows whose images could not be used (or too many were not)
 };
 std::string ToString(CoverageStop stop);
 
@@ -216,7 +220,10 @@ struct CoveragePlan {
 };
 
 // Reports the plane-C pixels (CV_8U mask of plane C's size; non-screen pixels are
-// ignored) that the image taken for `pose` inspected.
+// ignored) that the image taken for `pose` inspected; an empty Mat when the image could
+// not be used (e.g. its pose could not be found): PlanCoverage then gives up the part of
+// that window within 2W of where it aimed and goes on with the next window (at most
+// max_failed_poses times), where an empty mask would stop it for want of gain.
 using InspectHook = std::function<cv::Mat(const CoveragePose& pose)>;
 
 // The RoboCam loop on a projected screen; the default hook is InspectedPixels at the

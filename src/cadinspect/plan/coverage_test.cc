@@ -226,6 +226,40 @@ TEST(CoverageTest, CylindricalStripNeedsMorePosesAlongItsNormals) {
   ::testing::Test::RecordProperty("flat_iterations", static_cast<int>(plan_flat.poses.size()));
 }
 
+TEST(CoverageTest, AnImageThatCannotBeUsedGivesItsWindowUpAndTheLoopGoesOn) {
+  const Scene scene(FlatSquare(100));
+  const PlaneC c = ProjectToPlaneC(scene.raycaster, CoverageScreen{}, TestOptions().plane_c);
+  const Camera camera = TestCamera();
+  // The second image cannot be used (its pose was not found): the loop must not stop for
+  // want of gain, must not aim at that window again, and must not count it as covered.
+  int calls = 0;
+  std::vector<cv::Rect> windows;
+  const InspectHook hook = [&](const CoveragePose& pose) {
+    windows.push_back(pose.window);
+    if (++calls == 2) return cv::Mat();
+    return InspectedPixels(c, scene.raycaster, camera, pose.cam_from_world);
+  };
+  const CoveragePlan plan = PlanCoverage(c, scene.raycaster, camera, TestOptions(), hook);
+  ASSERT_GE(plan.poses.size(), 3u);
+  EXPECT_TRUE(plan.poses[1].failed);
+  EXPECT_EQ(plan.poses[1].newly_inspected_px, 0);
+  EXPECT_FALSE(plan.poses[2].failed);
+  EXPECT_GT(plan.poses[2].newly_inspected_px, 0);
+  for (std::size_t i = 2; i < windows.size(); ++i) EXPECT_NE(windows[i], windows[1]) << i;
+  // Only what images reported counts (the other images may well cover the given-up part).
+  EXPECT_EQ(plan.inspected_pixels, cv::countNonZero(plan.inspected & c.screen));
+  // Every image unusable: max_failed_poses + 1 tries at different places, then given up.
+  CoverageOptions options = TestOptions();
+  options.max_failed_poses = 2;
+  const CoveragePlan hopeless =
+      PlanCoverage(c, scene.raycaster, camera, options, [](const CoveragePose&) { return cv::Mat(); });
+  ASSERT_EQ(hopeless.poses.size(), 3u);
+  EXPECT_EQ(hopeless.stop, CoverageStop::kGivenUp);
+  EXPECT_NE(hopeless.poses[0].aim_px, hopeless.poses[1].aim_px);
+  EXPECT_NE(hopeless.poses[1].aim_px, hopeless.poses[2].aim_px);
+  EXPECT_EQ(hopeless.final_coverage, 0.0);
+}
+
 TEST(CoverageTest, CoverageNeverDecreasesAndStopsWhenTheGainStops) {
   const Scene scene(FlatSquare(100));
   const PlaneC c = ProjectToPlaneC(scene.raycaster, CoverageScreen{}, TestOptions().plane_c);
