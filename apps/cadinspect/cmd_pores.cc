@@ -19,6 +19,7 @@ Action RegisterPores(CLI::App& app) {
   struct Options {
     std::string sample = "b", shape, loop = "robocam", out, pore_list, printed, export_folder;
     double width = 40, height = 40, radius = 60, focal = 3000;
+    std::vector<double> translation_error = {9, 22}, rotation_error = {0.2, 1.0};
     std::uint64_t seed = 1;
     CloggingOptions clogging;
     PoreStationOptions station;
@@ -44,11 +45,28 @@ Action RegisterPores(CLI::App& app) {
   app.add_option("--cluster-size", o->clogging.cluster_size, "pores per cluster")->capture_default_str();
   app.add_option("--focal", o->focal, "focal length of the 2104 x 1560 camera, px (3000: a 140 x 104 mm view at 200 mm)")
       ->capture_default_str();
+  app.add_option("--translation-error", o->translation_error,
+                 "the arm's position error over the workspace: smallest and largest, mm (the paper's profile: 9 22)")
+      ->expected(2)
+      ->capture_default_str();
+  app.add_option("--rotation-error", o->rotation_error,
+                 "the arm's orientation error over the workspace: smallest and largest, degrees")
+      ->expected(2)
+      ->capture_default_str();
   app.add_option("--seed", o->seed, "seed of the mold, the clogging and the noise")->capture_default_str();
   app.add_option("--out", o->out, "output folder for result.json and report.html")->required();
   app.add_flag("--overwrite", o->overwrite, "replace the files of an existing output folder");
   return [o]() {
     if (!(o->focal >= 500 && o->focal <= 50000)) throw InputError("<options>", "--focal", "expected 500..50000 px");
+    if (!(o->translation_error[0] >= 0 && o->translation_error[1] >= o->translation_error[0] && o->translation_error[1] <= 200))
+      throw InputError("<options>", "--translation-error", "expected 0 <= smallest <= largest <= 200 mm");
+    if (!(o->rotation_error[0] >= 0 && o->rotation_error[1] >= o->rotation_error[0] && o->rotation_error[1] < 30))
+      throw InputError("<options>", "--rotation-error", "expected 0 <= smallest <= largest < 30 degrees");
+    o->station.positioner.min_translation_error_mm = o->translation_error[0];
+    o->station.positioner.max_translation_error_mm = o->translation_error[1];
+    o->station.positioner.min_rotation_error_deg = o->rotation_error[0];
+    o->station.positioner.max_rotation_error_deg = o->rotation_error[1];
+    o->station.Check();
     RoboCamOptions options;
     options.loop = ParsePoreLoop(o->loop);
     if (o->pore_list.empty() && !o->printed.empty())
@@ -120,6 +138,16 @@ Action RegisterPores(CLI::App& app) {
               << " poses, " << result.captures << " images; coverage " << result.coverage << " (pores "
               << result.pore_coverage << "); recall " << score.recall << ", precision " << score.precision << " (TP "
               << score.tp << ", FP " << score.fp << ", FN " << score.fn << ")\n";
+    {
+      double overlap = 0, distance = 0;
+      int poses = 0, located = 0;
+      for (const CoveragePlan& plan : result.screens)
+        for (const CoveragePose& pose : plan.poses) overlap += pose.window_overlap, ++poses;
+      for (const RoboCamImage& image : result.images)
+        if (image.pnp_ok) distance += PlannedToEstimatedMm(image), ++located;
+      std::cout << std::setprecision(3) << "  mean overlap with the planned window " << (poses ? overlap / poses : 0)
+                << "; mean distance planned to estimated pose " << (located ? distance / located : 0) << " mm\n";
+    }
     for (const auto& [stage, seconds] : result.seconds)
       std::cout << std::setprecision(2) << "  " << stage << " " << seconds << " s\n";
     std::cout << "wrote " << (out / "result.json").string() << " and " << (out / "report.html").string() << "\n";

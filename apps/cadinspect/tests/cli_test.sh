@@ -90,6 +90,9 @@ check pores-format 0 '"cadinspect.pores/1"' -- grep '"format"' "$work/pores/resu
 check pores-bad-shape 2 'shape' -- "$bin" pores --shape sphere --out "$work/pores2"
 check pores-bad-loop 2 'loop' -- "$bin" pores --loop fastest --out "$work/pores3"
 check pores-bad-focal 2 'focal' -- "$bin" pores --focal 10 --out "$work/pores4"
+check pores-bad-rotation-error 2 "rotation-error" -- "$bin" pores --rotation-error 8 4 --out "$work/pores4b"
+check pores-bad-translation-error 2 "translation-error" -- "$bin" pores --translation-error -1 5 --out "$work/pores4c"
+check pores-overlap-printed 0 "mean overlap with the planned window" -- "$bin" pores --shape flat --width 24 --height 24 --singles 4 --clusters 1 --cluster-size 2 --rotation-error 0 0 --out "$work/pores4d"
 check pores-export 0 'wrote' -- "$bin" pores --shape flat --width 24 --height 24 --singles 10 --clusters 2 --cluster-size 4 --export "$work/mold" --out "$work/pores5"
 for f in nominal/pores.json nominal/flat.stl printed/pores.json printed/flat.stl; do
   if [ -s "$work/mold/$f" ]; then pass "pores --export wrote $f"; else fail "pores --export did not write $f"; fi

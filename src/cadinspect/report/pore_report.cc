@@ -68,13 +68,33 @@ Json PoreResultToJson(const RoboCamResult& r, const MeshScreenModel& nominal, co
     summary["recall"] = nullptr;
     summary["precision"] = nullptr;
   }
+  // Figure 12: how far the inspected images were from their planned poses, and how
+  // much of each planned window they covered.
+  double overlap_sum = 0, distance_sum = 0;
+  int overlap_n = 0, distance_n = 0;
+  for (const CoveragePlan& plan : r.screens)
+    for (const CoveragePose& pose : plan.poses) {
+      overlap_sum += pose.window_overlap;
+      ++overlap_n;
+    }
+  for (const RoboCamImage& im : r.images)
+    if (im.pnp_ok) {
+      distance_sum += PlannedToEstimatedMm(im);
+      ++distance_n;
+    }
+  summary["mean_window_overlap"] = overlap_n ? Json(overlap_sum / overlap_n) : Json(nullptr);
+  summary["mean_planned_to_estimated_mm"] = distance_n ? Json(distance_sum / distance_n) : Json(nullptr);
   Json screens = Json::array();
-  for (std::size_t s = 0; s < r.screens.size(); ++s)
+  for (std::size_t s = 0; s < r.screens.size(); ++s) {
+    std::vector<double> overlap;
+    for (const CoveragePose& pose : r.screens[s].poses) overlap.push_back(pose.window_overlap);
     screens.push_back({{"name", nominal.assembly.parts[s].name},
                        {"poses", r.screens[s].poses.size()},
                        {"coverage_after_each", r.screens[s].coverage},
+                       {"window_overlap_each", overlap},
                        {"final_coverage", r.screens[s].final_coverage},
                        {"stop", ToString(r.screens[s].stop)}});
+  }
   Json images = Json::array();
   for (const RoboCamImage& im : r.images)
     images.push_back({{"screen", nominal.assembly.parts[static_cast<std::size_t>(im.screen)].name},
@@ -82,6 +102,7 @@ Json PoreResultToJson(const RoboCamResult& r, const MeshScreenModel& nominal, co
                       {"pnp_ok", im.pnp_ok},
                       {"pnp", im.pnp_message},
                       {"rectification_mm", im.rectification_mm},
+                      {"planned_to_estimated_mm", im.pnp_ok ? Json(PlannedToEstimatedMm(im)) : Json(nullptr)},
                       {"mask_error", im.mask_error},
                       {"rectangle", {im.rectangle.x, im.rectangle.y, im.rectangle.width, im.rectangle.height}},
                       {"reference_pores", im.reference_pores},
@@ -165,12 +186,15 @@ void WritePoreReport(const std::filesystem::path& html, const RoboCamResult& r, 
            << PngDataUri(plot) << "\">";
     }
   }
-  page << "<h2>Coverage after each iteration</h2><table><tr><th>screen</th><th>poses</th><th>coverage after each pose</th>"
-          "<th>stop</th></tr>";
+  page << "<h2>Coverage after each iteration</h2><p>The overlap is the share of the planned window w<sub>k</sub> the "
+          "image inspected (the paper's figure 12(b)); physical rectification raises it.</p><table><tr><th>screen</th>"
+          "<th>poses</th><th>coverage after each pose</th><th>overlap with its window</th><th>stop</th></tr>";
   for (std::size_t s = 0; s < r.screens.size(); ++s) {
     page << "<tr><td style=\"text-align:left\">" << EscapeHtml(nominal.assembly.parts[s].name) << "</td><td>"
          << r.screens[s].poses.size() << "</td><td style=\"text-align:left\">";
     for (double c : r.screens[s].coverage) page << Fixed(c, 3) << " ";
+    page << "</td><td style=\"text-align:left\">";
+    for (const CoveragePose& pose : r.screens[s].poses) page << Fixed(pose.window_overlap, 2) << " ";
     page << "</td><td>" << ToString(r.screens[s].stop) << "</td></tr>";
   }
   page << "</table>";
@@ -183,13 +207,14 @@ void WritePoreReport(const std::filesystem::path& html, const RoboCamResult& r, 
   const cv::Mat map = DrawPoreMap(r, nominal, truth);
   page << "<img alt=\"pore map\" width=\"" << map.cols << "\" height=\"" << map.rows << "\" src=\"" << PngDataUri(map)
        << "\">";
-  page << "<h2>Images</h2><table><tr><th>screen</th><th>iteration</th><th>PnP</th><th>rectified by (mm)</th><th>mask error</th>"
+  page << "<h2>Images</h2><table><tr><th>screen</th><th>iteration</th><th>PnP</th><th>rectified by (mm)</th>"
+          "<th>planned to estimated (mm)</th><th>mask error</th>"
           "<th>rectangle</th><th>reference pores</th><th>captured pores</th><th>clogged</th></tr>";
   for (const RoboCamImage& im : r.images)
     page << "<tr><td style=\"text-align:left\">" << EscapeHtml(nominal.assembly.parts[static_cast<std::size_t>(im.screen)].name)
          << "</td><td>" << im.iteration << "</td><td style=\"text-align:left\">" << (im.pnp_ok ? "ok: " : "failed: ")
          << EscapeHtml(im.pnp_message) << "</td><td>" << Fixed(im.rectification_mm, 2) << "</td><td>"
-         << Fixed(im.mask_error, 4) << "</td><td>"
+         << (im.pnp_ok ? Fixed(PlannedToEstimatedMm(im), 2) : std::string("–")) << "</td><td>" << Fixed(im.mask_error, 4) << "</td><td>"
          << im.rectangle.width << "×" << im.rectangle.height << "</td><td>" << im.reference_pores << "</td><td>"
          << im.captured_pores << "</td><td>" << im.clogged << "</td></tr>";
   page << "</table><h2>Timings</h2><table><tr><th>stage</th><th>seconds</th></tr>";

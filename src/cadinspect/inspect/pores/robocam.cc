@@ -48,6 +48,11 @@ void RoboCamOptions::Check() const {
     if (!(t > 0 && t < 1)) throw InputError("<options>", "sweep_thresholds", "expected grey levels between 0 and 1");
 }
 
+double PlannedToEstimatedMm(const RoboCamImage& image) {
+  return (image.planned_cam_from_world.Inverse().translation() - image.estimated_cam_from_world.Inverse().translation())
+      .norm();
+}
+
 RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, const AcquireFn& acquire,
                          const RoboCamOptions& options) {
   options.Check();
@@ -100,10 +105,15 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
       image.pnp_seconds += Since(t);
       Rigid3 commanded_for_estimate = pose.cam_from_world;  // what the arm was told for that image
       // Still unknown: command the arm a little aside (5 mm, then 10 mm along the image's
-      // x axis; its error there differs a little) and try that image; the rectification
+      // x axis; its error there differs a little) and, last, back along the axis by a
+      // quarter of d_co (more of the screen's outline in view, which the matching needs
+      // most when the arm also turned the camera) and try that image; the rectification
       // below brings the camera back to P_k either way.
       for (int retry = 1; retry <= options.capture_retries && !estimate.success; ++retry) {
-        const Rigid3 aside = Rigid3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(-5.0 * retry, 0, 0)) * pose.cam_from_world;
+        const bool back_off = retry == options.capture_retries && retry > 1;
+        const Eigen::Vector3d shift =
+            back_off ? Eigen::Vector3d(0, 0, 0.25 * options.coverage.camera_distance_mm) : Eigen::Vector3d(-5.0 * retry, 0, 0);
+        const Rigid3 aside = Rigid3(Eigen::Matrix3d::Identity(), shift) * pose.cam_from_world;
         auto t2 = Clock::now();
         captured = acquire(aside);
         ++out.captures;
@@ -142,7 +152,7 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
         // Where the image was taken is unknown: a reference at the planned pose would be
         // 1-2 cm off and call open pores clogged. Nothing is inspected from this image.
         out.images.push_back(image);
-        return cv::Mat(cv::Mat::zeros(plane_c.height(), plane_c.width(), CV_8U));
+        return cv::Mat();  // the planner gives this window up and goes on
       }
       // The reference at the believed pose.
       t = Clock::now();

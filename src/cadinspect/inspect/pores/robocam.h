@@ -71,7 +71,7 @@ struct RoboCamOptions {
   }();
   PoreExtractionOptions extraction;    // Otsu in the rectangle
   double gate_diameters = 1.0;         // matching gate, in pore diameters
-  int capture_retries = 2;             // images taken a little aside when PnP cannot find the pose
+  int capture_retries = 3;             // images taken aside (5, 10 mm; last: backed off d_co/4) when PnP cannot find the pose
   // The precision-recall sweep (§5.3.2, figure 17): the captured pores are extracted
   // again at each of these fixed thresholds (grey 0..1) and matched and joined by id as
   // the main decision is; the report scores each against the truth when it is known.
@@ -100,6 +100,10 @@ struct RoboCamImage {
   double gate_px = 0;
   double pnp_seconds = 0, render_seconds = 0, inspect_seconds = 0;
 };
+
+// Figure 12(a): the distance between the planned camera centre and where the image's
+// PnP pose puts it, mm.
+double PlannedToEstimatedMm(const RoboCamImage& image);
 
 struct PoreDecision {
   int id = -1;
