@@ -47,6 +47,17 @@ find_library(GLPK_LIBRARY glpk REQUIRED)
 add_library(GLPK::glpk UNKNOWN IMPORTED)
 set_target_properties(GLPK::glpk PROPERTIES IMPORTED_LOCATION ${GLPK_LIBRARY}
                       INTERFACE_INCLUDE_DIRECTORIES ${GLPK_INCLUDE_DIR})
+# PCL (point clouds: FPFH, VFH, SAC-IA, ICP, segmentation). Found by hand: PCL's own
+# CMake package configures VTK, Qt and OpenNI, which we do not use, and takes seconds.
+find_path(PCL_INCLUDE_DIR pcl/point_types.h PATH_SUFFIXES pcl-1.13 pcl-1.12 REQUIRED)
+add_library(PCL::pcl INTERFACE IMPORTED)
+set(CADINSPECT_PCL_LIBS)
+foreach(component common features filters io kdtree search sample_consensus segmentation registration octree)
+  find_library(PCL_${component}_LIBRARY pcl_${component} REQUIRED)
+  list(APPEND CADINSPECT_PCL_LIBS ${PCL_${component}_LIBRARY})
+endforeach()
+set_target_properties(PCL::pcl PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${PCL_INCLUDE_DIR}
+                      INTERFACE_LINK_LIBRARIES "${CADINSPECT_PCL_LIBS}")
 
 include(cmake/CadinspectModule.cmake)
 

@@ -11,6 +11,7 @@ packages=(
   libeigen3-dev libopencv-dev libembree-dev libtbb-dev libassimp-dev
   libocct-data-exchange-dev libocct-modeling-algorithms-dev libocct-modeling-data-dev
   libocct-foundation-dev libocct-visualization-dev
+  libpcl-dev  # point clouds (~80 MB download with its Boost, VTK and Qt headers)
   libglpk-dev nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libbenchmark-dev
   chromium  # tests only: report_chromium_test opens report.html headless (~120 MB download, ~410 MB installed)

@@ -1,0 +1,369 @@
+#include "cadinspect/localize/detect_parts.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <memory>
+#include <limits>
+#include <numeric>
+
+#include "cadinspect/geometry/assembly.h"
+#include "cadinspect/render/renderer.h"
+#include "cadinspect/util/check.h"
+#include "cadinspect/util/error.h"
+
+namespace cadinspect {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+constexpr double kHalfTurn = 3.14159265358979323846;
+double Since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+
+struct Candidate {
+  bool ok = false;
+  int model = -1, view = -1;
+  Rigid3 world_from_object;
+  double rms = 0, scene = 0, model_share = 0;
+  double score() const { return std::min(scene, model_share); }
+};
+
+// The model's points the depth camera would see at this pose (the model alone, rendered),
+// less those within `above` of the table plane (the detection removed them from the scene).
+PointCloud VisibleModelPoints(const Raycaster& model, const Rigid3& world_from_object, const Eigen::Vector3d& viewpoint,
+                              const PlaneFit& table, double above, double voxel_mm, double edge_jump_mm) {
+  const Eigen::Vector3d centre = world_from_object.translation();
+  const Eigen::Vector3d dir = (centre - viewpoint).normalized();
+  const Eigen::Vector3d up = std::abs(dir.z()) > 0.95 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
+  const Rigid3 cam_from_world = Rigid3::LookAt(viewpoint, centre, up);
+  RenderOptions render;
+  render.shaded = false;
+  render.normal = false;
+  render.triangle_id = false;
+  render.part_id = false;
+  const Camera camera = DatabaseCamera();
+  const cv::Mat depth = Render(model, camera, cam_from_world * world_from_object, render).depth;
+  // As a depth camera loses the pixels at depth steps, so does this view of the model.
+  cv::Mat kept_depth = depth.clone();
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x) {
+      const float z = depth.at<float>(y, x);
+      if (z <= 0) continue;
+      const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
+      for (int k = 0; k < 4; ++k) {
+        if (nx[k] < 0 || ny[k] < 0 || nx[k] >= depth.cols || ny[k] >= depth.rows) continue;
+        const float zn = depth.at<float>(ny[k], nx[k]);
+        if (zn > 0 && std::abs(zn - z) > edge_jump_mm) kept_depth.at<float>(y, x) = 0;
+      }
+    }
+  const PointCloud in_world = DepthToCloud(kept_depth, camera, cam_from_world.Inverse());
+  PointCloud kept;
+  for (const Eigen::Vector3f& p : in_world.points)
+    if (!table.found || table.SignedDistance(p) > above) kept.points.push_back(p);
+  return VoxelDownsample(kept, voxel_mm);
+}
+
+}  // namespace
+
+void DetectionOptions::Check() const {
+  plane.Check();
+  cluster.Check();
+  sac_ia.Check();
+  icp.Check();
+  if (!(above_plane_mm >= 0)) throw InputError("<options>", "above_plane_mm", "expected >= 0");
+  if (vfh_candidates < 1) throw InputError("<options>", "vfh_candidates", "expected >= 1");
+  if (!(inlier_mm > 0)) throw InputError("<options>", "inlier_mm", "expected > 0");
+  if (!(min_score > 0 && min_score <= 1)) throw InputError("<options>", "min_score", "expected 0 < min_score <= 1");
+  if (!(max_rms_mm > 0)) throw InputError("<options>", "max_rms_mm", "expected > 0");
+  if (!(max_rms_noise > 0)) throw InputError("<options>", "max_rms_noise", "expected > 0");
+  if (!(touching_scene_share > 0 && touching_scene_share <= 1))
+    throw InputError("<options>", "touching_scene_share", "expected 0..1");
+  if (roll_starts < 0 || roll_starts > 72) throw InputError("<options>", "roll_starts", "expected 0..72");
+  if (yaw_starts < 0 || yaw_starts > 72) throw InputError("<options>", "yaw_starts", "expected 0..72");
+  if (!(quick_correspondence_mm > 0)) throw InputError("<options>", "quick_correspondence_mm", "expected > 0");
+  if (quick_points < 10) throw InputError("<options>", "quick_points", "expected >= 10");
+  if (quick_icp_iterations < 1) throw InputError("<options>", "quick_icp_iterations", "expected >= 1");
+  if (max_full_evaluations < 1) throw InputError("<options>", "max_full_evaluations", "expected >= 1");
+  if (max_objects_per_cluster < 1) throw InputError("<options>", "max_objects_per_cluster", "expected >= 1");
+  if (!(absorb_share > 0 && absorb_share <= 1)) throw InputError("<options>", "absorb_share", "expected 0..1");
+}
+
+DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, const std::vector<NamedMesh>& meshes,
+                            const Eigen::Vector3d& viewpoint, const DetectionOptions& options) {
+  options.Check();
+  CADINSPECT_CHECK(meshes.size() == db.models.size()) << "one mesh per database model";
+  DetectionResult out;
+  for (const char* stage : {"crop", "plane", "cluster", "features", "match"}) out.seconds[stage] = 0;
+  out.scene_points = static_cast<int>(scene.size());
+  auto t = Clock::now();
+  const PointCloud cropped = CropToBox(scene, options.crop);
+  out.cropped_points = static_cast<int>(cropped.size());
+  out.seconds["crop"] = Since(t);
+  t = Clock::now();
+  out.table = FitPlaneRansac(cropped, options.plane, Eigen::Vector3d::UnitZ());
+  const PointCloud above = out.table.found ? AbovePlane(cropped, out.table, options.above_plane_mm) : cropped;
+  // The same density as the database's views.
+  const PointCloud objects = VoxelDownsample(above, db.options.voxel_mm);
+  // The sensor's noise where the objects are: the RMS distance of the table's points (at
+  // the same density) to its plane. A fit is judged against it.
+  if (out.table.found) {
+    const PointCloud table_points = VoxelDownsample(cropped.Subset(out.table.inliers), db.options.voxel_mm);
+    double sum = 0;
+    for (const Eigen::Vector3f& p : table_points.points) sum += out.table.SignedDistance(p) * out.table.SignedDistance(p);
+    out.noise_mm = table_points.empty() ? 0 : std::sqrt(sum / static_cast<double>(table_points.size()));
+  }
+  out.object_points = static_cast<int>(objects.size());
+  out.seconds["plane"] = Since(t);
+  t = Clock::now();
+  std::vector<std::vector<int>> clusters = EuclideanClusters(objects, options.cluster);
+  out.clusters = static_cast<int>(clusters.size());
+  out.seconds["cluster"] = Since(t);
+  std::vector<std::unique_ptr<Raycaster>> model_raycasters;
+  for (const NamedMesh& m : meshes) {
+    Assembly alone;
+    alone.name = m.name;
+    Part part;
+    part.name = "model";
+    part.mesh = m.mesh;
+    part.mesh_source = "<model>";
+    alone.AddPart(part);
+    model_raycasters.push_back(std::make_unique<Raycaster>(alone));
+  }
+  const Eigen::Vector3f eye = viewpoint.cast<float>();
+  std::vector<RegistrationTarget> surfaces;
+  for (const DatabaseModel& m : db.models) surfaces.emplace_back(m.surface);
+  // The model-explained score looks for the model's points among all object points: a
+  // part cut in pieces by the depth camera's lost pixels is still one part.
+  const RegistrationTarget all_objects(objects);
+  for (std::size_t c = 0; c < clusters.size(); ++c) {
+    PointCloud remaining = objects.Subset(clusters[c]);
+    // A piece of an object already found (a part whose low floor was cut with the table
+    // leaves its walls and ears as separate clusters) is that object's.
+    bool absorbed = false;
+    for (DetectedObject& o : out.objects) {
+      if (!o.recognised) continue;
+      const std::vector<char> on = WithinDistance(remaining, surfaces[static_cast<std::size_t>(o.model)],
+                                                  o.world_from_object.Inverse(), options.inlier_mm);
+      const auto count = std::count(on.begin(), on.end(), 1);
+      if (count >= static_cast<long>(options.absorb_share * static_cast<double>(remaining.size()))) {
+        o.points += static_cast<int>(count);
+        absorbed = true;
+        break;
+      }
+    }
+    if (absorbed) continue;
+    for (int round = 0; round < options.max_objects_per_cluster && static_cast<int>(remaining.size()) >= options.cluster.min_points; ++round) {
+      t = Clock::now();
+      PointCloud cluster = remaining;
+      EstimateNormals(&cluster, db.options.normal_radius_mm, eye);
+      const std::vector<Fpfh> fpfh = ComputeFpfh(cluster, db.options.fpfh_radius_mm);
+      const Vfh vfh = ComputeVfh(cluster, eye);
+      out.seconds["features"] += Since(t);
+      t = Clock::now();
+      // The nearest views by VFH, vfh_candidates of each model (a global ranking would
+      // let one model's views crowd out the other's).
+      std::vector<std::pair<double, int>> nearest;
+      for (std::size_t m = 0; m < db.models.size(); ++m) {
+        std::vector<std::pair<double, int>> of_model;
+        for (std::size_t v = 0; v < db.views.size(); ++v)
+          if (db.views[v].model == static_cast<int>(m)) of_model.emplace_back(VfhDistance(vfh, db.views[v].vfh), static_cast<int>(v));
+        const std::size_t take = std::min<std::size_t>(static_cast<std::size_t>(options.vfh_candidates), of_model.size());
+        std::partial_sort(of_model.begin(), of_model.begin() + static_cast<long>(take), of_model.end());
+        nearest.insert(nearest.end(), of_model.begin(), of_model.begin() + static_cast<long>(take));
+      }
+      const std::size_t k = nearest.size();
+      // ICP of the cluster onto the model's dense surface from a start, and both scores.
+      const auto evaluate = [&](int model_index, const Rigid3& start_world_from_object, int view_index) {
+        const RegistrationTarget& surface = surfaces[static_cast<std::size_t>(model_index)];
+        const Registration refined = Icp(cluster, surface, start_world_from_object.Inverse(), options.icp);
+        Candidate candidate;
+        candidate.model = model_index;
+        candidate.view = view_index;
+        candidate.world_from_object = refined.target_from_source.Inverse();
+        const Registration scene_fit = MeasureFit(cluster, surface, refined.target_from_source, options.inlier_mm);
+        const PointCloud visible =
+            VisibleModelPoints(*model_raycasters[static_cast<std::size_t>(model_index)], candidate.world_from_object,
+                               viewpoint, out.table, options.above_plane_mm, db.options.voxel_mm, options.sensor_edge_jump_mm);
+        const Registration model_fit = MeasureFit(visible, all_objects, Rigid3::Identity(), options.inlier_mm);
+        candidate.ok = std::isfinite(scene_fit.rms_mm);
+        candidate.rms = scene_fit.rms_mm;
+        candidate.scene = scene_fit.inlier_fraction;
+        candidate.model_share = visible.empty() ? 0 : model_fit.inlier_fraction;
+        return candidate;
+      };
+      Candidate best;
+      const auto consider = [&](const Candidate& candidate) {
+        if (!candidate.ok) return;
+        if (!best.ok || candidate.score() > best.score() + 1e-9 ||
+            (std::abs(candidate.score() - best.score()) <= 1e-9 && candidate.rms < best.rms))
+          best = candidate;
+      };
+      // Starts: SAC-IA from each candidate view (the paper), and beyond it the view's own
+      // orientation turned about the line of sight in roll_starts steps (VFH does not
+      // see that roll), centred on the cluster. Each start gets a short ICP and its
+      // scene share; the best max_full_evaluations get the full ICP and both scores.
+      struct Start {
+        int model, view;
+        Rigid3 world_from_object;
+        double scene = 0, rms = 0;
+      };
+      std::vector<Start> starts;
+      const Eigen::Vector3d centroid = cluster.Centroid();
+      const Eigen::Vector3d sight = (centroid - viewpoint).normalized();
+      const Eigen::Vector3d up = std::abs(sight.z()) > 0.95 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
+      const Rigid3 world_from_scene_cam = Rigid3::LookAt(viewpoint, centroid, up).Inverse();
+      for (std::size_t i = 0; i < k; ++i) {
+        const int v = nearest[i].second;
+        const ModelView& view = db.views[static_cast<std::size_t>(v)];
+        SacIaOptions sac = options.sac_ia;
+        sac.seed = options.sac_ia.seed + 7919 * static_cast<std::uint64_t>(v);
+        const Registration initial = SacIa(view.cloud, view.fpfh, cluster, fpfh, sac);
+        if (initial.converged) starts.push_back({view.model, v, initial.target_from_source});
+        const Eigen::Vector3d view_centroid = view.cloud.Centroid();
+        for (int r = 0; r < options.roll_starts; ++r) {
+          const Rigid3 roll = Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), 2 * kHalfTurn * r / options.roll_starts);
+          Rigid3 world_from_object = world_from_scene_cam * roll * view.cam_from_model;
+          world_from_object = Rigid3::Translation(centroid - world_from_object * view_centroid) * world_from_object;
+          starts.push_back({view.model, v, world_from_object});
+        }
+      }
+      // Beyond the paper: the object rests on the table, so also start from each model
+      // lying on each face of its box (upright, upside down, on its four sides) at
+      // yaw_starts turns about the table's normal, over the cluster's centroid.
+      if (options.yaw_starts > 0 && out.table.found) {
+        const Eigen::Vector3d n = out.table.normal;
+        const Eigen::Quaterniond to_table = Eigen::Quaterniond::FromTwoVectors(Eigen::Vector3d::UnitZ(), n);
+        const Eigen::Matrix3d faces[6] = {
+            Eigen::Matrix3d::Identity(),
+            Eigen::AngleAxisd(kHalfTurn, Eigen::Vector3d::UnitX()).toRotationMatrix(),
+            Eigen::AngleAxisd(kHalfTurn / 2, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+            Eigen::AngleAxisd(-kHalfTurn / 2, Eigen::Vector3d::UnitY()).toRotationMatrix(),
+            Eigen::AngleAxisd(kHalfTurn / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(),
+            Eigen::AngleAxisd(-kHalfTurn / 2, Eigen::Vector3d::UnitX()).toRotationMatrix()};
+        for (std::size_t m = 0; m < db.models.size(); ++m)
+          for (const Eigen::Matrix3d& face : faces)
+            for (int yaw = 0; yaw < options.yaw_starts; ++yaw) {
+              const Eigen::Matrix3d rotation =
+                  to_table * Eigen::AngleAxisd(2 * kHalfTurn * yaw / options.yaw_starts, Eigen::Vector3d::UnitZ()) * face;
+              // Lowest surface point on the plane, the surface's centre over the centroid.
+              double low = std::numeric_limits<double>::infinity();
+              Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+              const PointCloud& surface = db.models[m].surface;
+              for (const Eigen::Vector3f& q : surface.points) {
+                const Eigen::Vector3d r = rotation * q.cast<double>();
+                low = std::min(low, n.dot(r));
+                mean += r;
+              }
+              mean /= static_cast<double>(std::max<std::size_t>(1, surface.size()));
+              Eigen::Vector3d t = centroid - mean;
+              t -= n * (n.dot(t) + out.table.offset + low);  // rest on the plane: n.(R q + t) + offset = 0 at the lowest q
+              starts.push_back({static_cast<int>(m), -1, Rigid3(rotation, t)});
+            }
+      }
+      // Rank the starts after a short ICP of a subsample of the cluster, by the smaller of
+      // the scene share and the share of the model's points facing the camera (above the
+      // table) that have a cluster point near them (no occlusion test: cheap, and
+      // consistent between poses).
+      IcpOptions quick = options.icp;
+      quick.max_iterations = options.quick_icp_iterations;
+      quick.max_correspondence_mm = options.quick_correspondence_mm;  // starts may be a few cm off
+      const int stride = std::max(1, static_cast<int>(cluster.size()) / options.quick_points);
+      std::vector<int> picked;
+      for (int i = 0; i < static_cast<int>(cluster.size()); i += stride) picked.push_back(i);
+      const PointCloud sample = cluster.Subset(picked);
+      const RegistrationTarget cluster_target(cluster);
+      for (Start& start : starts) {
+        const DatabaseModel& model = db.models[static_cast<std::size_t>(start.model)];
+        const Registration r = Icp(sample, surfaces[static_cast<std::size_t>(start.model)], start.world_from_object.Inverse(), quick);
+        start.world_from_object = r.target_from_source.Inverse();
+        PointCloud facing;
+        for (std::size_t q = 0; q < model.surface.size(); q += 4) {
+          const Eigen::Vector3d p = start.world_from_object * model.surface.points[q].cast<double>();
+          const Eigen::Vector3d nq = start.world_from_object.Rotate(model.surface.normals[q].cast<double>());
+          if (nq.dot(viewpoint - p) <= 0) continue;
+          if (out.table.found && out.table.SignedDistance(p.cast<float>()) <= options.above_plane_mm) continue;
+          facing.points.push_back(p.cast<float>());
+        }
+        const Registration seen = MeasureFit(facing, cluster_target, Rigid3::Identity(), options.inlier_mm);
+        start.scene = std::min(r.inlier_fraction, facing.empty() ? 0.0 : seen.inlier_fraction);
+        start.rms = r.rms_mm;
+      }
+      std::stable_sort(starts.begin(), starts.end(), [](const Start& a, const Start& b) {
+        return a.scene != b.scene ? a.scene > b.scene : a.rms < b.rms;
+      });
+      // The best few distinct poses of each model go on (many starts end in one pose).
+      std::map<int, std::vector<Rigid3>> taken;
+      for (const Start& start : starts) {
+        std::vector<Rigid3>& kept = taken[start.model];
+        if (static_cast<int>(kept.size()) >= options.max_full_evaluations) continue;
+        bool same = false;
+        for (const Rigid3& k : kept)
+          same = same || ((k.translation() - start.world_from_object.translation()).norm() < 5.0 &&
+                          Eigen::AngleAxisd(k.rotation().transpose() * start.world_from_object.rotation()).angle() < 0.09);
+        if (same) continue;
+        kept.push_back(start.world_from_object);
+        consider(evaluate(start.model, start.world_from_object, start.view));
+      }
+      // Nearly symmetric parts: the best pose turned half a turn about each of the
+      // object's axes (through the cluster's centroid) may fit better.
+      if (best.ok && options.try_half_turns) {
+        const Candidate found = best;
+        const Eigen::Vector3d centroid = cluster.Centroid();
+        for (int axis = 0; axis < 3; ++axis) {
+          const Eigen::Vector3d direction = found.world_from_object.rotation().col(axis);
+          const Rigid3 turn = Rigid3::Translation(centroid) * Rigid3::AxisAngle(direction, kHalfTurn) *
+                              Rigid3::Translation(-centroid);
+          // A short, wide ICP first: the turned pose can be centimetres off.
+          const Registration near = Icp(sample, surfaces[static_cast<std::size_t>(found.model)],
+                                        (turn * found.world_from_object).Inverse(), quick);
+          consider(evaluate(found.model, near.target_from_source.Inverse(), found.view));
+        }
+      }
+      out.seconds["match"] += Since(t);
+      DetectedObject object;
+      object.cluster = static_cast<int>(c);
+      object.points = static_cast<int>(cluster.size());
+      object.centroid = cluster.Centroid();
+      if (!best.ok) {
+        object.message = "not recognised: no initial alignment converged";
+        out.objects.push_back(object);
+        break;
+      }
+      object.model = best.model;
+      object.name = db.models[static_cast<std::size_t>(best.model)].name;
+      object.world_from_object = best.world_from_object;
+      object.rms_mm = best.rms;
+      object.scene_explained = best.scene;
+      object.model_explained = best.model_share;
+      object.view = best.view;
+      const double max_rms = out.noise_mm > 0 ? std::min(options.max_rms_mm, options.max_rms_noise * out.noise_mm) : options.max_rms_mm;
+      object.recognised = best.score() >= options.min_score && best.rms <= max_rms;
+      char figures[160];
+      std::snprintf(figures, sizeof figures, "scene explained %.2f, model explained %.2f, RMS %.2f mm", best.scene,
+                    best.model_share, best.rms);
+      object.message = (object.recognised ? std::string("") : std::string("not recognised (best: ") + object.name + "): ") + figures;
+      if (!object.recognised) {
+        out.objects.push_back(object);
+        break;
+      }
+      // Touching objects: keep the points this model does not explain and go on with them.
+      const Rigid3 object_from_world = best.world_from_object.Inverse();
+      std::vector<int> rest, mine;
+      const std::vector<char> explained =
+          WithinDistance(cluster, surfaces[static_cast<std::size_t>(best.model)], object_from_world, options.inlier_mm);
+      for (std::size_t i = 0; i < cluster.size(); ++i) (explained[i] ? mine : rest).push_back(static_cast<int>(i));
+      object.points = static_cast<int>(mine.size());
+      object.centroid = cluster.Subset(mine).Centroid();
+      out.objects.push_back(object);
+      if (best.scene >= options.touching_scene_share) break;
+      // Only the largest piece of what is left goes on (the rest is noise or another cluster's edge).
+      PointCloud left;
+      for (int i : rest) left.points.push_back(cluster.points[static_cast<std::size_t>(i)]);
+      const std::vector<std::vector<int>> pieces = EuclideanClusters(left, options.cluster);
+      if (pieces.empty()) break;
+      remaining = left.Subset(pieces.front());
+    }
+  }
+  return out;
+}
+
+}  // namespace cadinspect

@@ -1,0 +1,88 @@
+// 3D detection of parts on a table (paper 001 §3.1.2-3.1.4): the scene cloud in the world
+// (table) frame -> crop to the table's bounds -> RANSAC plane, its inliers and what lies
+// below removed -> Euclidean clusters, small ones dropped -> per cluster the database
+// views nearest by VFH (identity and rough pose), SAC-IA on FPFH from each of them, ICP
+// of the cluster onto the model's dense surface -> the best candidate. Beyond the paper,
+// each candidate view also gives starts turned about the line of sight (SAC-IA alone
+// often lands on a wrong local fit for these few-hundred-point clusters).
+//
+// Each candidate is scored both ways: the share of the cluster's points that lie on the
+// model (scene explained), and the share of the model's points visible from the depth
+// camera at that pose (rendered) that the cluster has (model explained). The score is
+// the smaller: a small model fitted inside a bigger object explains little of it, a big
+// model over a small object is mostly unexplained. Below min_score, or with an RMS above
+// max_rms_mm or above max_rms_noise times the sensor's noise measured on the table plane
+// (a right model fits within the noise; a similar-sized wrong one, e.g. a can taken for a
+// block, does not), the cluster is reported "not recognised".
+//
+// Beyond the paper: a cluster lying on an object already found (a part cut in pieces by
+// the plane removal) is absorbed into it; the best pose is also tried half a turn about
+// each object axis (nearly symmetric parts); objects that touch form one cluster; when the best model explains
+// itself well but not the whole cluster, its points are removed and the rest clustered
+// and matched again (up to max_objects_per_cluster).
+#pragma once
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "cadinspect/localize/model_database.h"
+#include "cadinspect/localize/point_cloud.h"
+
+namespace cadinspect {
+
+struct DetectionOptions {
+  Eigen::AlignedBox3f crop = Eigen::AlignedBox3f(Eigen::Vector3f(-350, -250, -60), Eigen::Vector3f(350, 250, 300));
+  PlaneOptions plane;
+  double above_plane_mm = 6.0;      // points within this of the plane (and below) are the table's
+  ClusterOptions cluster;
+  int vfh_candidates = 4;           // database views tried per cluster and model (nearest by VFH)
+  SacIaOptions sac_ia;
+  int roll_starts = 0;              // beyond SAC-IA: each candidate view also turned about the line of sight
+  int yaw_starts = 12;              // beyond the paper: the models resting on each box face, turned in these steps
+  int quick_icp_iterations = 12;    // ICP on every start, to rank them
+  int quick_points = 200;           // of a subsample of the cluster this large
+  double quick_correspondence_mm = 25;  // and pairs this far apart (the starts may be centimetres off)
+  int max_full_evaluations = 3;     // best starts per model given the full ICP and both scores
+  IcpOptions icp;
+  double inlier_mm = 5.0;           // a point within this of the other cloud is explained
+  double min_score = 0.8;           // both ways (see above)
+  double sensor_edge_jump_mm = 20;  // the model's view drops pixels at depth steps larger than this, as the sensor does
+  double max_rms_mm = 3.0;          // and at most max_rms_noise times the table's noise (noise_mm)
+  double max_rms_noise = 1.5;
+  double touching_scene_share = 0.85;  // a recognised model explaining less of its cluster: split
+  int max_objects_per_cluster = 3;
+  double absorb_share = 0.8;        // a cluster this much on an object found before is part of it
+  bool try_half_turns = true;       // also try the best pose turned 180 degrees about each object axis
+  void Check() const;
+};
+
+struct DetectedObject {
+  bool recognised = false;
+  std::string message;            // why not, or the figures
+  int model = -1;                 // database model index
+  std::string name;
+  Rigid3 world_from_object;
+  double rms_mm = 0;
+  double scene_explained = 0, model_explained = 0;  // the score is the smaller
+  int view = -1;                  // the database view that gave the best start
+  int cluster = -1;
+  int points = 0;                 // cluster points assigned to this object
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  // of those points
+};
+
+struct DetectionResult {
+  PlaneFit table;
+  double noise_mm = 0;  // RMS of the table's points about its plane, at the database's density
+  int scene_points = 0, cropped_points = 0, object_points = 0, clusters = 0;
+  std::vector<DetectedObject> objects;
+  std::map<std::string, double> seconds;  // crop, plane, cluster, features, match
+};
+
+// `meshes[i]` is the mesh of database model i (for the model-explained score);
+// `viewpoint_in_world` the depth camera's centre.
+DetectionResult DetectParts(const PointCloud& scene_in_world, const ModelDatabase& database,
+                            const std::vector<NamedMesh>& meshes, const Eigen::Vector3d& viewpoint_in_world,
+                            const DetectionOptions& options = {});
+
+}  // namespace cadinspect

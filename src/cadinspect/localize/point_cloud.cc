@@ -1,0 +1,498 @@
+#include "cadinspect/localize/point_cloud.h"
+
+#include <pcl/features/fpfh_omp.h>
+#include <pcl/features/normal_3d_omp.h>
+#include <pcl/features/vfh.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/io/pcd_io.h>
+#include <pcl/io/ply_io.h>
+#include <pcl/kdtree/kdtree_flann.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+#include <pcl/registration/ia_ransac.h>
+#include <pcl/registration/icp.h>
+#include <pcl/sample_consensus/method_types.h>
+#include <pcl/sample_consensus/model_types.h>
+#include <pcl/search/kdtree.h>
+#include <pcl/segmentation/extract_clusters.h>
+#include <pcl/segmentation/sac_segmentation.h>
+
+#include <tbb/global_control.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <cstring>
+#include <mutex>
+
+#include "cadinspect/util/check.h"
+#include "cadinspect/util/error.h"
+#include "cadinspect/util/files.h"
+
+namespace cadinspect {
+namespace {
+
+using XyzCloud = pcl::PointCloud<pcl::PointXYZ>;
+using NormalCloud = pcl::PointCloud<pcl::PointNormal>;
+
+XyzCloud::Ptr ToXyz(const PointCloud& cloud) {
+  XyzCloud::Ptr out(new XyzCloud);
+  out->resize(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) (*out)[i].getVector3fMap() = cloud.points[i];
+  return out;
+}
+
+NormalCloud::Ptr ToPointNormal(const PointCloud& cloud) {
+  CADINSPECT_CHECK(cloud.has_normals()) << "the cloud needs normals";
+  NormalCloud::Ptr out(new NormalCloud);
+  out->resize(cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) {
+    (*out)[i].getVector3fMap() = cloud.points[i];
+    (*out)[i].getNormalVector3fMap() = cloud.normals[i];
+    (*out)[i].curvature = 0;
+  }
+  return out;
+}
+
+// PCL's OpenMP stages use as many threads as oneTBB may (tbb::global_control), so one
+// setting governs both; their per-point results do not depend on it.
+unsigned Threads() {
+  return static_cast<unsigned>(std::max<std::size_t>(1, tbb::global_control::active_value(tbb::global_control::max_allowed_parallelism)));
+}
+
+Rigid3 ToRigid(const Eigen::Matrix4f& m) {
+  return Rigid3::FromNoisyRotation(m.topLeftCorner<3, 3>().cast<double>(), m.topRightCorner<3, 1>().cast<double>());
+}
+
+Eigen::Matrix4f ToMatrix(const Rigid3& t) { return t.matrix().cast<float>(); }
+
+}  // namespace
+
+Eigen::Vector3d PointCloud::Centroid() const {
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Eigen::Vector3f& p : points) sum += p.cast<double>();
+  return points.empty() ? sum : Eigen::Vector3d(sum / static_cast<double>(points.size()));
+}
+
+PointCloud PointCloud::Transformed(const Rigid3& to_from_cloud) const {
+  PointCloud out;
+  out.points.reserve(points.size());
+  for (const Eigen::Vector3f& p : points) out.points.push_back((to_from_cloud * p.cast<double>()).cast<float>());
+  if (has_normals())
+    for (const Eigen::Vector3f& n : normals) out.normals.push_back(to_from_cloud.Rotate(n.cast<double>()).cast<float>());
+  return out;
+}
+
+PointCloud PointCloud::Subset(const std::vector<int>& indices) const {
+  PointCloud out;
+  out.points.reserve(indices.size());
+  for (int i : indices) out.points.push_back(points[static_cast<std::size_t>(i)]);
+  if (has_normals())
+    for (int i : indices) out.normals.push_back(normals[static_cast<std::size_t>(i)]);
+  return out;
+}
+
+PointCloud ReadPointCloud(const std::filesystem::path& path) {
+  if (!std::filesystem::is_regular_file(path)) throw InputError(path.string(), "", "expected a point cloud file (.pcd or .ply)");
+  std::string ext = path.extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  XyzCloud cloud;
+  int rc = -1;
+  pcl::console::setVerbosityLevel(pcl::console::L_ALWAYS);
+  if (ext == ".pcd") {
+    pcl::PCDReader reader;
+    rc = reader.read(path.string(), cloud);
+  } else if (ext == ".ply") {
+    pcl::PLYReader reader;
+    rc = reader.read(path.string(), cloud);
+  } else {
+    throw InputError(path.string(), "", "expected a .pcd or .ply point cloud");
+  }
+  if (rc < 0) throw InputError(path.string(), "", "expected a readable " + ext.substr(1) + " point cloud with x, y, z");
+  PointCloud out;
+  out.points.reserve(cloud.size());
+  for (const pcl::PointXYZ& p : cloud)
+    if (std::isfinite(p.x) && std::isfinite(p.y) && std::isfinite(p.z)) out.points.push_back(p.getVector3fMap());
+  if (out.empty()) throw InputError(path.string(), "points", "expected at least one finite point");
+  return out;
+}
+
+void WritePointCloudPcd(const PointCloud& cloud, const std::filesystem::path& path) {
+  // PCD v0.7, binary: the header, then x y z float32 per point.
+  std::string bytes = "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\n"
+                      "COUNT 1 1 1\nWIDTH " + std::to_string(cloud.size()) + "\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS " +
+                      std::to_string(cloud.size()) + "\nDATA binary\n";
+  const std::size_t header = bytes.size();
+  bytes.resize(header + 12 * cloud.size());
+  for (std::size_t i = 0; i < cloud.size(); ++i) std::memcpy(&bytes[header + 12 * i], cloud.points[i].data(), 12);
+  WriteFileAtomically(path, bytes);
+}
+
+PointCloud DepthToCloud(const cv::Mat& depth, const Camera& camera, const Rigid3& world_from_cam, int stride) {
+  CADINSPECT_CHECK(depth.type() == CV_32F || depth.type() == CV_16U) << "depth must be CV_32F or CV_16U";
+  CADINSPECT_CHECK(depth.cols == camera.width() && depth.rows == camera.height()) << "depth and camera sizes differ";
+  CADINSPECT_CHECK(stride >= 1) << "stride must be >= 1";
+  PointCloud out;
+  for (int y = 0; y < depth.rows; y += stride)
+    for (int x = 0; x < depth.cols; x += stride) {
+      const double z = depth.type() == CV_32F ? depth.at<float>(y, x) : depth.at<std::uint16_t>(y, x);
+      if (!(z > 0) || !std::isfinite(z)) continue;
+      const Ray3 ray = camera.Unproject(Eigen::Vector2d(x, y));
+      // Pinhole rays start at the centre with direction z = 1 in the camera frame.
+      const Eigen::Vector3d in_cam = ray.origin + ray.direction * (z / ray.direction.z());
+      out.points.push_back((world_from_cam * in_cam).cast<float>());
+    }
+  return out;
+}
+
+PointCloud CropToBox(const PointCloud& cloud, const Eigen::AlignedBox3f& box) {
+  std::vector<int> keep;
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (box.contains(cloud.points[i])) keep.push_back(static_cast<int>(i));
+  return cloud.Subset(keep);
+}
+
+PointCloud VoxelDownsample(const PointCloud& cloud, double leaf_mm) {
+  CADINSPECT_CHECK(leaf_mm > 0) << "leaf must be > 0";
+  if (cloud.empty()) return {};
+  XyzCloud::Ptr xyz = ToXyz(cloud);
+  pcl::VoxelGrid<pcl::PointXYZ> grid;
+  grid.setInputCloud(xyz);
+  const float leaf = static_cast<float>(leaf_mm);
+  grid.setLeafSize(leaf, leaf, leaf);
+  XyzCloud filtered;
+  grid.filter(filtered);
+  PointCloud out;
+  out.points.reserve(filtered.size());
+  for (const pcl::PointXYZ& p : filtered) out.points.push_back(p.getVector3fMap());
+  return out;
+}
+
+void EstimateNormals(PointCloud* cloud, double radius_mm, const Eigen::Vector3f& viewpoint) {
+  CADINSPECT_CHECK(radius_mm > 0) << "radius must be > 0";
+  cloud->normals.assign(cloud->size(), Eigen::Vector3f::UnitZ());
+  if (cloud->empty()) return;
+  XyzCloud::Ptr xyz = ToXyz(*cloud);
+  pcl::NormalEstimationOMP<pcl::PointXYZ, pcl::Normal> estimation(Threads());
+  estimation.setInputCloud(xyz);
+  estimation.setSearchMethod(pcl::search::KdTree<pcl::PointXYZ>::Ptr(new pcl::search::KdTree<pcl::PointXYZ>));
+  estimation.setRadiusSearch(radius_mm);
+  estimation.setViewPoint(viewpoint.x(), viewpoint.y(), viewpoint.z());
+  pcl::PointCloud<pcl::Normal> normals;
+  estimation.compute(normals);
+  for (std::size_t i = 0; i < cloud->size(); ++i) {
+    const Eigen::Vector3f n = normals[i].getNormalVector3fMap();
+    if (n.allFinite() && n.norm() > 0.5f) {
+      cloud->normals[i] = n.normalized();
+    } else {
+      cloud->normals[i] = (viewpoint - cloud->points[i]).normalized();  // too few neighbours: face the viewer
+    }
+  }
+}
+
+void PlaneOptions::Check() const {
+  if (!(distance_mm > 0)) throw InputError("<options>", "plane.distance_mm", "expected > 0");
+  if (max_iterations < 1) throw InputError("<options>", "plane.max_iterations", "expected >= 1");
+}
+
+PlaneFit FitPlaneRansac(const PointCloud& cloud, const PlaneOptions& options, const Eigen::Vector3d& up) {
+  options.Check();
+  PlaneFit fit;
+  if (cloud.size() < 3) return fit;
+  XyzCloud::Ptr xyz = ToXyz(cloud);
+  pcl::SACSegmentation<pcl::PointXYZ> segmentation;
+  segmentation.setOptimizeCoefficients(true);
+  segmentation.setModelType(pcl::SACMODEL_PLANE);
+  segmentation.setMethodType(pcl::SAC_RANSAC);
+  segmentation.setDistanceThreshold(options.distance_mm);
+  segmentation.setMaxIterations(options.max_iterations);
+  segmentation.setInputCloud(xyz);
+  pcl::PointIndices inliers;
+  pcl::ModelCoefficients coefficients;
+  segmentation.segment(inliers, coefficients);
+  if (inliers.indices.empty() || coefficients.values.size() != 4) return fit;
+  Eigen::Vector3d n(coefficients.values[0], coefficients.values[1], coefficients.values[2]);
+  double d = coefficients.values[3];
+  const double norm = n.norm();
+  if (!(norm > 0)) return fit;
+  n /= norm;
+  d /= norm;
+  if (n.dot(up) < 0) {
+    n = -n;
+    d = -d;
+  }
+  fit.found = true;
+  fit.normal = n;
+  fit.offset = d;
+  fit.inliers.assign(inliers.indices.begin(), inliers.indices.end());
+  return fit;
+}
+
+PointCloud AbovePlane(const PointCloud& cloud, const PlaneFit& plane, double distance_mm) {
+  std::vector<int> keep;
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    if (plane.SignedDistance(cloud.points[i]) > distance_mm) keep.push_back(static_cast<int>(i));
+  return cloud.Subset(keep);
+}
+
+void ClusterOptions::Check() const {
+  if (!(tolerance_mm > 0)) throw InputError("<options>", "cluster.tolerance_mm", "expected > 0");
+  if (min_points < 1 || max_points < min_points)
+    throw InputError("<options>", "cluster.min_points", "expected 1 <= min_points <= max_points");
+}
+
+std::vector<std::vector<int>> EuclideanClusters(const PointCloud& cloud, const ClusterOptions& options) {
+  options.Check();
+  std::vector<std::vector<int>> out;
+  if (cloud.empty()) return out;
+  XyzCloud::Ptr xyz = ToXyz(cloud);
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr tree(new pcl::search::KdTree<pcl::PointXYZ>);
+  tree->setInputCloud(xyz);
+  pcl::EuclideanClusterExtraction<pcl::PointXYZ> extraction;
+  extraction.setClusterTolerance(options.tolerance_mm);
+  extraction.setMinClusterSize(options.min_points);
+  extraction.setMaxClusterSize(options.max_points);
+  extraction.setSearchMethod(tree);
+  extraction.setInputCloud(xyz);
+  std::vector<pcl::PointIndices> clusters;
+  extraction.extract(clusters);
+  for (const pcl::PointIndices& c : clusters) {
+    std::vector<int> indices(c.indices.begin(), c.indices.end());
+    std::sort(indices.begin(), indices.end());
+    out.push_back(std::move(indices));
+  }
+  // Largest first; equal sizes by first index (PCL's order is already this, made explicit).
+  std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) {
+    return a.size() != b.size() ? a.size() > b.size() : a.front() < b.front();
+  });
+  return out;
+}
+
+std::vector<Fpfh> ComputeFpfh(const PointCloud& cloud, double radius_mm) {
+  CADINSPECT_CHECK(radius_mm > 0) << "radius must be > 0";
+  std::vector<Fpfh> out(cloud.size());
+  if (cloud.empty()) return out;
+  NormalCloud::Ptr points = ToPointNormal(cloud);
+  pcl::FPFHEstimationOMP<pcl::PointNormal, pcl::PointNormal, pcl::FPFHSignature33> estimation(Threads());
+  estimation.setInputCloud(points);
+  estimation.setInputNormals(points);
+  estimation.setSearchMethod(pcl::search::KdTree<pcl::PointNormal>::Ptr(new pcl::search::KdTree<pcl::PointNormal>));
+  estimation.setRadiusSearch(radius_mm);
+  pcl::PointCloud<pcl::FPFHSignature33> features;
+  estimation.compute(features);
+  for (std::size_t i = 0; i < cloud.size(); ++i)
+    for (int k = 0; k < 33; ++k) {
+      const float v = features[i].histogram[k];
+      out[i][static_cast<std::size_t>(k)] = std::isfinite(v) ? v : 0.0f;
+    }
+  return out;
+}
+
+Vfh ComputeVfh(const PointCloud& cloud, const Eigen::Vector3f& viewpoint) {
+  Vfh out{};
+  if (cloud.size() < 3) return out;
+  NormalCloud::Ptr points = ToPointNormal(cloud);
+  pcl::VFHEstimation<pcl::PointNormal, pcl::PointNormal, pcl::VFHSignature308> estimation;
+  estimation.setInputCloud(points);
+  estimation.setInputNormals(points);
+  estimation.setSearchMethod(pcl::search::KdTree<pcl::PointNormal>::Ptr(new pcl::search::KdTree<pcl::PointNormal>));
+  estimation.setViewPoint(viewpoint.x(), viewpoint.y(), viewpoint.z());
+  pcl::PointCloud<pcl::VFHSignature308> features;
+  estimation.compute(features);
+  if (features.empty()) return out;
+  for (int k = 0; k < 308; ++k) {
+    const float v = features[0].histogram[k];
+    out[static_cast<std::size_t>(k)] = std::isfinite(v) ? v : 0.0f;
+  }
+  return out;
+}
+
+double VfhDistance(const Vfh& a, const Vfh& b) {
+  double sa = 0, sb = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) sa += a[k], sb += b[k];
+  if (!(sa > 0) || !(sb > 0)) return std::numeric_limits<double>::infinity();
+  double chi2 = 0;
+  for (std::size_t k = 0; k < a.size(); ++k) {
+    const double x = a[k] / sa, y = b[k] / sb;
+    if (x + y > 0) chi2 += (x - y) * (x - y) / (x + y);
+  }
+  return 0.5 * chi2;
+}
+
+void SacIaOptions::Check() const {
+  if (!(min_sample_distance_mm >= 0)) throw InputError("<options>", "sac_ia.min_sample_distance_mm", "expected >= 0");
+  if (!(max_correspondence_mm > 0)) throw InputError("<options>", "sac_ia.max_correspondence_mm", "expected > 0");
+  if (samples < 3) throw InputError("<options>", "sac_ia.samples", "expected >= 3");
+  if (correspondence_randomness < 1) throw InputError("<options>", "sac_ia.correspondence_randomness", "expected >= 1");
+  if (max_iterations < 1) throw InputError("<options>", "sac_ia.max_iterations", "expected >= 1");
+}
+
+struct RegistrationTarget::Impl {
+  XyzCloud::Ptr xyz;
+  NormalCloud::Ptr with_normals;  // null without normals
+  pcl::search::KdTree<pcl::PointXYZ>::Ptr xyz_tree;
+  pcl::search::KdTree<pcl::PointNormal>::Ptr normal_tree;
+};
+
+RegistrationTarget::RegistrationTarget(PointCloud cloud) : cloud_(std::move(cloud)) {
+  auto impl = std::make_shared<Impl>();
+  impl->xyz = ToXyz(cloud_);
+  impl->xyz_tree.reset(new pcl::search::KdTree<pcl::PointXYZ>);
+  if (!cloud_.empty()) impl->xyz_tree->setInputCloud(impl->xyz);
+  if (cloud_.has_normals()) {
+    impl->with_normals = ToPointNormal(cloud_);
+    impl->normal_tree.reset(new pcl::search::KdTree<pcl::PointNormal>);
+    impl->normal_tree->setInputCloud(impl->with_normals);
+  }
+  impl_ = std::move(impl);
+}
+
+std::vector<char> WithinDistance(const PointCloud& source, const RegistrationTarget& target,
+                                 const Rigid3& target_from_source, double max_distance_mm) {
+  std::vector<char> out(source.size(), 0);
+  if (source.empty() || target.cloud().empty()) return out;
+  const auto& tree = *target.impl().xyz_tree;
+  pcl::Indices index(1);
+  std::vector<float> squared(1);
+  for (std::size_t i = 0; i < source.size(); ++i) {
+    pcl::PointXYZ q;
+    q.getVector3fMap() = (target_from_source * source.points[i].cast<double>()).cast<float>();
+    if (!q.getVector3fMap().allFinite()) continue;
+    out[i] = tree.nearestKSearch(q, 1, index, squared) > 0 && squared[0] <= max_distance_mm * max_distance_mm;
+  }
+  return out;
+}
+
+std::vector<char> WithinDistance(const PointCloud& source, const PointCloud& target, const Rigid3& target_from_source,
+                                 double max_distance_mm) {
+  return WithinDistance(source, RegistrationTarget(target), target_from_source, max_distance_mm);
+}
+
+Registration MeasureFit(const PointCloud& source, const RegistrationTarget& target, const Rigid3& target_from_source,
+                        double max_distance_mm) {
+  Registration r;
+  r.target_from_source = target_from_source;
+  if (source.empty() || target.cloud().empty()) return r;
+  const auto& tree = *target.impl().xyz_tree;
+  pcl::Indices index(1);
+  std::vector<float> squared(1);
+  double sum = 0;
+  int inliers = 0;
+  const double max_squared = max_distance_mm * max_distance_mm;
+  for (const Eigen::Vector3f& p : source.points) {
+    pcl::PointXYZ q;
+    q.getVector3fMap() = (target_from_source * p.cast<double>()).cast<float>();
+    if (!q.getVector3fMap().allFinite() || tree.nearestKSearch(q, 1, index, squared) < 1) continue;
+    if (squared[0] <= max_squared) {
+      sum += squared[0];
+      ++inliers;
+    }
+  }
+  r.converged = true;
+  r.inlier_fraction = static_cast<double>(inliers) / static_cast<double>(source.size());
+  r.rms_mm = inliers > 0 ? std::sqrt(sum / inliers) : std::numeric_limits<double>::infinity();
+  return r;
+}
+
+Registration MeasureFit(const PointCloud& source, const PointCloud& target, const Rigid3& target_from_source,
+                        double max_distance_mm) {
+  return MeasureFit(source, RegistrationTarget(target), target_from_source, max_distance_mm);
+}
+
+Registration SacIa(const PointCloud& source, const std::vector<Fpfh>& source_fpfh, const PointCloud& target,
+                   const std::vector<Fpfh>& target_fpfh, const SacIaOptions& options) {
+  options.Check();
+  CADINSPECT_CHECK(source_fpfh.size() == source.size() && target_fpfh.size() == target.size())
+      << "one FPFH per point";
+  Registration r;
+  if (source.size() < 3 || target.size() < 3) return r;
+  XyzCloud::Ptr src = ToXyz(source), tgt = ToXyz(target);
+  pcl::PointCloud<pcl::FPFHSignature33>::Ptr fs(new pcl::PointCloud<pcl::FPFHSignature33>), ft(new pcl::PointCloud<pcl::FPFHSignature33>);
+  fs->resize(source.size());
+  ft->resize(target.size());
+  for (std::size_t i = 0; i < source.size(); ++i) std::copy(source_fpfh[i].begin(), source_fpfh[i].end(), (*fs)[i].histogram);
+  for (std::size_t i = 0; i < target.size(); ++i) std::copy(target_fpfh[i].begin(), target_fpfh[i].end(), (*ft)[i].histogram);
+  pcl::SampleConsensusInitialAlignment<pcl::PointXYZ, pcl::PointXYZ, pcl::FPFHSignature33> sac;
+  sac.setInputSource(src);
+  sac.setSourceFeatures(fs);
+  sac.setInputTarget(tgt);
+  sac.setTargetFeatures(ft);
+  sac.setMinSampleDistance(static_cast<float>(options.min_sample_distance_mm));
+  sac.setMaxCorrespondenceDistance(options.max_correspondence_mm * options.max_correspondence_mm);
+  sac.setMaximumIterations(options.max_iterations);
+  sac.setNumberOfSamples(options.samples);
+  sac.setCorrespondenceRandomness(options.correspondence_randomness);
+  XyzCloud aligned;
+  {
+    // SAC-IA samples with rand(): seed it and keep other threads out while it runs.
+    static std::mutex rand_lock;
+    const std::lock_guard<std::mutex> lock(rand_lock);
+    std::srand(static_cast<unsigned>(options.seed * 2654435761u + 1u));
+    sac.align(aligned);
+  }
+  if (!sac.hasConverged() || !sac.getFinalTransformation().allFinite()) return r;
+  const Rigid3 t = ToRigid(sac.getFinalTransformation());
+  r = MeasureFit(source, target, t, options.max_correspondence_mm);
+  return r;
+}
+
+void IcpOptions::Check() const {
+  if (max_iterations < 1) throw InputError("<options>", "icp.max_iterations", "expected >= 1");
+  if (!(max_correspondence_mm > 0)) throw InputError("<options>", "icp.max_correspondence_mm", "expected > 0");
+  if (!(transformation_epsilon >= 0)) throw InputError("<options>", "icp.transformation_epsilon", "expected >= 0");
+}
+
+Registration Icp(const PointCloud& source, const RegistrationTarget& target, const Rigid3& initial,
+                 const IcpOptions& options) {
+  options.Check();
+  Registration r;
+  r.target_from_source = initial;
+  if (source.size() < 3 || target.cloud().size() < 3 || !initial.matrix().allFinite()) return r;
+  // One PCL iteration at a time on the kept tree: PCL's linear point-to-plane step can
+  // return NaN on a degenerate set of correspondences, and the next iteration would feed
+  // NaN points to FLANN. Such a step ends the loop at the last finite pose.
+  Eigen::Matrix4f current = ToMatrix(initial);
+  bool converged = false;
+  const auto run = [&](auto& icp, auto& aligned) {
+    icp.setMaxCorrespondenceDistance(options.max_correspondence_mm);
+    icp.setMaximumIterations(1);
+    for (int it = 0; it < options.max_iterations; ++it) {
+      icp.align(aligned, current);
+      const Eigen::Matrix4f next = icp.getFinalTransformation();
+      if (!next.allFinite() || !icp.hasConverged()) break;
+      const double step = (next - current).norm();
+      current = next;
+      if (step * step < options.transformation_epsilon) {
+        converged = true;
+        break;
+      }
+      converged = it + 1 == options.max_iterations;  // ran out of iterations: PCL calls that converged too
+    }
+  };
+  if (options.point_to_plane) {
+    CADINSPECT_CHECK(target.impl().with_normals) << "point-to-plane ICP needs target normals";
+    NormalCloud::Ptr src = ToPointNormal(source);
+    pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> icp;
+    icp.setInputSource(src);
+    icp.setInputTarget(target.impl().with_normals);
+    icp.setSearchMethodTarget(target.impl().normal_tree, true);
+    NormalCloud aligned;
+    run(icp, aligned);
+  } else {
+    XyzCloud::Ptr src = ToXyz(source);
+    pcl::IterativeClosestPoint<pcl::PointXYZ, pcl::PointXYZ> icp;
+    icp.setInputSource(src);
+    icp.setInputTarget(target.impl().xyz);
+    icp.setSearchMethodTarget(target.impl().xyz_tree, true);
+    XyzCloud aligned;
+    run(icp, aligned);
+  }
+  r = MeasureFit(source, target, ToRigid(current), options.max_correspondence_mm);
+  r.converged = converged;
+  return r;
+}
+
+Registration Icp(const PointCloud& source, const PointCloud& target, const Rigid3& initial, const IcpOptions& options) {
+  return Icp(source, RegistrationTarget(target), initial, options);
+}
+
+}  // namespace cadinspect
