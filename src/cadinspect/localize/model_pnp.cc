@@ -1,5 +1,7 @@
 #include "cadinspect/localize/model_pnp.h"
 
+#include "cadinspect/localize/image_features.h"
+
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
 #include <opencv2/imgproc.hpp>
@@ -86,63 +88,31 @@ cv::Mat ToGrey8(const cv::Mat& image) {
   return grey;
 }
 
-struct Features {
-  std::vector<cv::KeyPoint> keypoints;
-  cv::Mat descriptors;
-};
+using Features = ImageFeatures;
 
-// AKAZE keypoints and MLDB descriptors, the strongest max_features in a fixed order
-// (response, then position), so that the result does not depend on OpenCV's threads.
+// AKAZE keypoints and MLDB descriptors, the strongest max_features in a fixed order.
 Features DetectAkaze(const cv::Mat& grey8, const AkazeOptions& options) {
   cv::Ptr<cv::AKAZE> akaze = cv::AKAZE::create(cv::AKAZE::DESCRIPTOR_MLDB, 0, 3, options.threshold,
                                                options.octaves, options.octave_layers);
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   akaze->detectAndCompute(grey8, cv::noArray(), keypoints, descriptors);
-  std::vector<int> order(keypoints.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    const cv::KeyPoint& ka = keypoints[a];
-    const cv::KeyPoint& kb = keypoints[b];
-    if (ka.response != kb.response) return ka.response > kb.response;
-    if (ka.pt.y != kb.pt.y) return ka.pt.y < kb.pt.y;
-    if (ka.pt.x != kb.pt.x) return ka.pt.x < kb.pt.x;
-    return ka.size < kb.size;
-  });
-  if (options.max_features > 0 && static_cast<int>(order.size()) > options.max_features)
-    order.resize(options.max_features);
-  Features features;
-  features.keypoints.reserve(order.size());
-  features.descriptors.create(static_cast<int>(order.size()), descriptors.cols, descriptors.type());
-  for (std::size_t i = 0; i < order.size(); ++i) {
-    features.keypoints.push_back(keypoints[order[i]]);
-    descriptors.row(order[i]).copyTo(features.descriptors.row(static_cast<int>(i)));
-  }
-  return features;
+  return OrderedFeatures(keypoints, descriptors, options.max_features);
 }
 
 // (render index, capture index) pairs: ratio test on render -> capture, optionally
-// mutual nearest neighbours.
+// mutual nearest neighbours, and not farther apart than max_displacement_px.
 std::vector<std::pair<int, int>> MatchFeatures(const Features& render, const Features& capture,
                                                const ModelPnpOptions& options) {
-  std::vector<std::pair<int, int>> pairs;
-  if (render.keypoints.size() < 2 || capture.keypoints.size() < 2) return pairs;
-  cv::BFMatcher matcher(cv::NORM_HAMMING, false);
-  std::vector<std::vector<cv::DMatch>> forward;
-  matcher.knnMatch(render.descriptors, capture.descriptors, forward, 2);
-  std::vector<cv::DMatch> backward;
-  if (options.mutual) matcher.match(capture.descriptors, render.descriptors, backward);
-  for (const auto& knn : forward) {
-    if (knn.size() < 2) continue;
-    const cv::DMatch& best = knn[0];
-    if (!(best.distance < options.ratio * knn[1].distance)) continue;
-    if (options.mutual && backward[best.trainIdx].trainIdx != best.queryIdx) continue;
-    if (options.max_displacement_px > 0) {
-      const cv::Point2f d = render.keypoints[best.queryIdx].pt - capture.keypoints[best.trainIdx].pt;
-      if (std::hypot(d.x, d.y) > options.max_displacement_px) continue;
-    }
-    pairs.emplace_back(best.queryIdx, best.trainIdx);
-  }
+  std::vector<std::pair<int, int>> pairs = RatioMatches(render, capture, cv::NORM_HAMMING, options.ratio, options.mutual);
+  if (options.max_displacement_px > 0)
+    pairs.erase(std::remove_if(pairs.begin(), pairs.end(),
+                               [&](const std::pair<int, int>& m) {
+                                 const cv::Point2f d = render.keypoints[static_cast<std::size_t>(m.first)].pt -
+                                                       capture.keypoints[static_cast<std::size_t>(m.second)].pt;
+                                 return std::hypot(d.x, d.y) > options.max_displacement_px;
+                               }),
+                pairs.end());
   return pairs;
 }
 

@@ -1,5 +1,7 @@
 #include "cadinspect/localize/top_view_refinement.h"
 
+#include "cadinspect/localize/image_features.h"
+
 #include <Eigen/Cholesky>
 
 #include <opencv2/calib3d.hpp>
@@ -108,46 +110,22 @@ cv::Mat ToGrey8(const cv::Mat& image) {
   return grey;
 }
 
-struct Features {
-  std::vector<cv::KeyPoint> keypoints;
-  cv::Mat descriptors;  // CV_32F, one row per keypoint
-};
+using Features = ImageFeatures;
 
-// SIFT keypoints and descriptors in a fixed order (response, then position, size and
-// orientation), the strongest max_features kept here rather than by OpenCV, so that the
-// result does not depend on OpenCV's threads.
+// SIFT keypoints and descriptors, the strongest sift_features in a fixed order.
 Features DetectSift(const cv::Mat& grey8, const TopViewOptions& options) {
   cv::Ptr<cv::SIFT> sift = cv::SIFT::create(0, 3, options.sift_contrast_threshold);
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;
   sift->detectAndCompute(grey8, cv::noArray(), keypoints, descriptors);
-  std::vector<int> order(keypoints.size());
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
-    const cv::KeyPoint& ka = keypoints[a];
-    const cv::KeyPoint& kb = keypoints[b];
-    if (ka.response != kb.response) return ka.response > kb.response;
-    if (ka.pt.y != kb.pt.y) return ka.pt.y < kb.pt.y;
-    if (ka.pt.x != kb.pt.x) return ka.pt.x < kb.pt.x;
-    if (ka.size != kb.size) return ka.size < kb.size;
-    return ka.angle < kb.angle;
-  });
-  if (options.sift_features > 0 && static_cast<int>(order.size()) > options.sift_features)
-    order.resize(options.sift_features);
-  Features features;
-  features.keypoints.reserve(order.size());
+  Features features = OrderedFeatures(keypoints, descriptors, options.sift_features);
   // OpenCV's SIFT doubles the image (first octave -1) with a pixel-centre resize but
   // reports positions as upsampled coordinates / 2, which puts every keypoint 0.25 px
   // right of and below where it is (checked on an image and its 180-degree flip).
   // A constant offset in both images is not a homography between them once they are
   // turned against each other: (I - R) 0.35 px, up to 0.7 px at 180 degrees.
-  for (cv::KeyPoint& keypoint : keypoints)
+  for (cv::KeyPoint& keypoint : features.keypoints)
     keypoint.pt -= cv::Point2f(kSiftUpscaleOffsetPx, kSiftUpscaleOffsetPx);
-  features.descriptors.create(static_cast<int>(order.size()), descriptors.cols, descriptors.type());
-  for (std::size_t i = 0; i < order.size(); ++i) {
-    features.keypoints.push_back(keypoints[order[i]]);
-    descriptors.row(order[i]).copyTo(features.descriptors.row(static_cast<int>(i)));
-  }
   return features;
 }
 
@@ -155,21 +133,7 @@ Features DetectSift(const cv::Mat& grey8, const TopViewOptions& options) {
 // optionally mutual nearest neighbours.
 std::vector<std::pair<int, int>> MatchFeatures(const Features& reference, const Features& capture,
                                                const TopViewOptions& options) {
-  std::vector<std::pair<int, int>> pairs;
-  if (reference.keypoints.size() < 2 || capture.keypoints.size() < 2) return pairs;
-  cv::BFMatcher matcher(cv::NORM_L2, false);
-  std::vector<std::vector<cv::DMatch>> forward;
-  matcher.knnMatch(reference.descriptors, capture.descriptors, forward, 2);
-  std::vector<cv::DMatch> backward;
-  if (options.mutual) matcher.match(capture.descriptors, reference.descriptors, backward);
-  for (const auto& knn : forward) {
-    if (knn.size() < 2) continue;
-    const cv::DMatch& best = knn[0];
-    if (!(best.distance < options.ratio * knn[1].distance)) continue;
-    if (options.mutual && backward[best.trainIdx].trainIdx != best.queryIdx) continue;
-    pairs.emplace_back(best.queryIdx, best.trainIdx);
-  }
-  return pairs;
+  return RatioMatches(reference, capture, cv::NORM_L2, options.ratio, options.mutual);
 }
 
 // The pixel a camera without distortion (same intrinsics) would see: the coordinates the
