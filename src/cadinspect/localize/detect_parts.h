@@ -43,7 +43,7 @@ struct DetectionOptions {
   int quick_icp_iterations = 12;    // ICP on every start, to rank them
   int quick_points = 200;           // of a subsample of the cluster this large
   double quick_correspondence_mm = 25;  // and pairs this far apart (the starts may be centimetres off)
-  int max_full_evaluations = 3;     // best starts per model given the full ICP and both scores
+  int max_full_evaluations = 8;     // best starts per model given the full ICP and both scores
   IcpOptions icp;
   double inlier_mm = 5.0;           // a point within this of the other cloud is explained
   double min_score = 0.8;           // both ways (see above)

@@ -52,6 +52,27 @@ Eigen::AlignedBox3d WorldBox(const Mesh& mesh, const Rigid3& world_from_object) 
   return box;
 }
 
+// Small raised details on a top face (cast lettering, bolt heads, ejector marks): what
+// gives a machined part its keypoints for the eye-in-hand camera. Seeded, inside the
+// given rectangles, 2-6 mm across: domes and 1-2 mm blocks.
+void AddDetails(std::vector<Mesh>* pieces, const std::vector<Eigen::Vector4d>& areas, double z, int count,
+                std::uint64_t seed) {
+  Random random(seed);
+  for (int i = 0; i < count; ++i) {
+    const Eigen::Vector4d& a = areas[static_cast<std::size_t>(i) % areas.size()];  // x0, y0, x1, y1
+    const double size = random.Uniform(2, 6), height = random.Uniform(1, 2);
+    const double x = random.Uniform(a[0] + size, a[2] - size), y = random.Uniform(a[1] + size, a[3] - size);
+    if (i % 2 == 0) {
+      // A dome: seen from straight above its facets shade differently (a flat-topped
+      // detail on a flat face looks the same grey as the face from there).
+      pieces->push_back(MakeIcosphere(0.5 * size, 1).Transformed(Rigid3::Translation(Eigen::Vector3d(x, y, z))));
+    } else {
+      const double w = size * random.Uniform(0.5, 1.5);
+      pieces->push_back(BoxBetween(x - 0.5 * w, y - 0.5 * size, z, x + 0.5 * w, y + 0.5 * size, z + height));
+    }
+  }
+}
+
 }  // namespace
 
 Mesh MakeLocatePartA() {
@@ -62,6 +83,7 @@ Mesh MakeLocatePartA() {
   pieces.push_back(CylinderAt(25, -12, 4, 6, 25));   // small boss
   pieces.push_back(BoxBetween(-10, -20, 25, 14, -14, 30));  // rib
   pieces.push_back(BoxBetween(-36, -21, 25, -28, -13, 28));  // pad
+  AddDetails(&pieces, {{-38, -23, 3, 3}, {-38, 14, 3, 23}, {12, -23, 38, 3}}, 25, 30, 11);
   return Merge(pieces, "part_a");
 }
 
@@ -75,6 +97,8 @@ Mesh MakeLocatePartB() {
   pieces.push_back(BoxBetween(44, -29, 12, 52, 29, 40));    // east wall
   pieces.push_back(BoxBetween(52, -37, 0, 82, -7, 22));     // ear
   pieces.push_back(CylinderAt(67, -22, 7, 10, 22));         // boss on the ear
+  AddDetails(&pieces, {{-52, -37, 52, -29}, {-52, 29, 0, 37}, {24, 29, 52, 37}, {-52, -29, -44, 29}, {44, -29, 52, 29}},
+             40, 20, 12);
   return Merge(pieces, "part_b");
 }
 
@@ -82,7 +106,7 @@ std::vector<TableModel> LocateSampleModels() {
   TableModel a;
   a.name = "part_a";
   a.mesh = std::make_shared<const Mesh>(MakeLocatePartA());
-  a.material = {0.75, 0.3, 30};  // light plastic
+  a.material = {0.55, 0.15, 30};  // light grey plastic
   TableModel b;
   b.name = "part_b";
   b.mesh = std::make_shared<const Mesh>(MakeLocatePartB());

@@ -1,0 +1,272 @@
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+
+#include "cadinspect/geometry/primitives.h"
+#include "cadinspect/localize/detect_parts.h"
+#include "cadinspect/sim/depth_camera.h"
+#include "cadinspect/sim/table_scene.h"
+#include "cadinspect/testing/testing.h"
+#include "cadinspect/util/error.h"
+
+namespace cadinspect {
+namespace {
+
+constexpr double kPi = std::numbers::pi;
+
+double AngleDeg(const Rigid3& a, const Rigid3& b) {
+  return Eigen::AngleAxisd(a.rotation().transpose() * b.rotation()).angle() * 180.0 / kPi;
+}
+
+std::vector<NamedMesh> Meshes(const std::vector<TableModel>& models) {
+  std::vector<NamedMesh> out;
+  for (const TableModel& m : models) out.push_back({m.name, m.mesh});
+  return out;
+}
+
+// The depth camera behind the table, 1.1 m from its centre, looking down at 40 degrees.
+Rigid3 DepthCamFromWorld() {
+  const Eigen::Vector3d eye(0, -850, 700);
+  return Rigid3::LookAt(eye, Eigen::Vector3d(0, 0, 0), Eigen::Vector3d::UnitZ());
+}
+
+const ModelDatabase& SampleDatabase() {
+  static const ModelDatabase db = BuildModelDatabase(Meshes(LocateSampleModels()));
+  return db;
+}
+
+PointCloud SceneCloud(const TableScene& scene, std::uint64_t seed) {
+  DepthCameraOptions o;
+  o.seed = seed;
+  const SimDepthCamera camera(scene.assembly, KinectOneDepthCamera(), o);
+  const Rigid3 cam_from_world = DepthCamFromWorld();
+  return DepthToCloud(camera.Capture(cam_from_world), camera.camera(), cam_from_world.Inverse());
+}
+
+TEST(PointCloudTest, PlaneRemovalLeavesOnlyTheObject) {
+  const std::vector<TableModel> models = LocateSampleModels();
+  TablePlacement p;
+  p.model = 1;
+  const TableScene scene = MakeTableScene(models, {p});
+  const PointCloud cloud = SceneCloud(scene, 1);
+  const PlaneFit plane = FitPlaneRansac(CropToBox(cloud, DetectionOptions{}.crop), PlaneOptions{});
+  ASSERT_TRUE(plane.found);
+  EXPECT_GT(plane.normal.z(), 0.9999);
+  EXPECT_NEAR(plane.offset, 0.0, 1.0);  // the table top is z = 0
+  const PointCloud above = AbovePlane(cloud, plane, 6.0);
+  ASSERT_GT(above.size(), 200u);
+  // Everything left lies on the part (within its box, grown by 3.5 sigma of the noise at
+  // this range, 8 mm), nothing on the table.
+  Eigen::AlignedBox3d box = models[1].mesh->bounding_box();
+  box.min() -= Eigen::Vector3d::Constant(8);
+  box.max() += Eigen::Vector3d::Constant(8);
+  int outside = 0;
+  for (const Eigen::Vector3f& q : above.points) outside += !box.contains(q.cast<double>());
+  EXPECT_EQ(outside, 0) << "of " << above.size();
+}
+
+TEST(PointCloudTest, ClustersAreSeparatedAndSmallOnesDropped) {
+  PointCloud cloud;
+  for (int i = 0; i < 20; ++i)
+    for (int j = 0; j < 20; ++j) {
+      cloud.points.emplace_back(i * 2.0f, j * 2.0f, 0.0f);          // 400 points
+      if (i < 15) cloud.points.emplace_back(100 + i * 2.0f, j * 2.0f, 0.0f);  // 300 points, 62 mm away
+    }
+  for (int i = 0; i < 5; ++i) cloud.points.emplace_back(300.0f + 50 * i, 300.0f, 0.0f);  // lone noise
+  ClusterOptions options;
+  options.tolerance_mm = 5;
+  options.min_points = 10;
+  const auto clusters = EuclideanClusters(cloud, options);
+  ASSERT_EQ(clusters.size(), 2u);
+  EXPECT_EQ(clusters[0].size(), 400u);
+  EXPECT_EQ(clusters[1].size(), 300u);
+  // Touching blobs (2 mm apart) are one cluster.
+  PointCloud touching = cloud;
+  for (auto& q : touching.points)
+    if (q.x() >= 100 && q.x() < 200) q.x() -= 60;
+  EXPECT_EQ(EuclideanClusters(touching, options).size(), 1u);
+  options.min_points = 0;
+  EXPECT_THROW(options.Check(), InputError);
+}
+
+TEST(PointCloudTest, SacIaAndIcpRecoverAKnownPoseWithinTheirBasin) {
+  const ModelDatabase& db = SampleDatabase();
+  // A view of part A moved by a known pose; SAC-IA from its FPFH and ICP recover it.
+  const ModelView& view = db.views[5];
+  for (const double angle_deg : {20.0, 90.0, 170.0}) {
+    const Rigid3 moved = Rigid3(Eigen::AngleAxisd(angle_deg * kPi / 180, Eigen::Vector3d(0.3, -0.2, 1).normalized()).toRotationMatrix(),
+                                Eigen::Vector3d(120, -40, 30));
+    const PointCloud target = view.cloud.Transformed(moved);
+    const Registration sac = SacIa(view.cloud, view.fpfh, target, view.fpfh, SacIaOptions{});
+    ASSERT_TRUE(sac.converged) << angle_deg;
+    const Registration icp = Icp(view.cloud, target, sac.target_from_source, IcpOptions{});
+    EXPECT_LT((icp.target_from_source.translation() - moved.translation()).norm(), 0.5) << angle_deg;
+    EXPECT_LT(AngleDeg(icp.target_from_source, moved), 0.5) << angle_deg;
+    EXPECT_GT(icp.inlier_fraction, 0.99);
+  }
+  // ICP alone converges from a small offset, not from a half turn (why SAC-IA comes first).
+  const Rigid3 near = Rigid3(Eigen::AngleAxisd(8 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(6, -4, 3));
+  const Registration small = Icp(view.cloud, view.cloud.Transformed(near), Rigid3::Identity(), IcpOptions{});
+  EXPECT_LT((small.target_from_source.translation() - near.translation()).norm(), 0.5);
+  const Rigid3 far = Rigid3(Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(0, 0, 0));
+  const Registration lost = Icp(view.cloud, view.cloud.Transformed(far), Rigid3::Identity(), IcpOptions{});
+  EXPECT_GT(AngleDeg(lost.target_from_source, far), 10.0);
+}
+
+TEST(ModelDatabaseTest, RoundTripAndDamagedFilesAreRefused) {
+  const ModelDatabase& db = SampleDatabase();
+  EXPECT_EQ(db.models.size(), 2u);
+  EXPECT_GT(db.views.size(), 70u);  // 42 icosphere views per model, a few may be empty
+  testing::TempDir dir;
+  const std::filesystem::path path = dir.path() / "models.db";
+  WriteModelDatabase(db, path);
+  const ModelDatabase back = ReadModelDatabase(path);
+  ASSERT_EQ(back.views.size(), db.views.size());
+  for (std::size_t v = 0; v < db.views.size(); v += 17) {
+    EXPECT_EQ(back.views[v].model, db.views[v].model);
+    ASSERT_EQ(back.views[v].cloud.size(), db.views[v].cloud.size());
+    EXPECT_EQ(back.views[v].cloud.points.back(), db.views[v].cloud.points.back());
+    EXPECT_EQ(back.views[v].fpfh.back(), db.views[v].fpfh.back());
+    EXPECT_EQ(back.views[v].vfh, db.views[v].vfh);
+    EXPECT_TRUE(back.views[v].cam_from_model.matrix().isApprox(db.views[v].cam_from_model.matrix(), 1e-12));
+  }
+  EXPECT_NO_THROW(CheckModels(back, Meshes(LocateSampleModels()), path));
+  // Other meshes: refused.
+  std::vector<NamedMesh> other = Meshes(LocateSampleModels());
+  other[1].mesh = std::make_shared<const Mesh>(MakeBox(Eigen::Vector3d(10, 10, 10), Eigen::Vector3d::Zero()));
+  EXPECT_THROW(CheckModels(back, other, path), InputError);
+  // A flipped byte, a truncated file, another file: refused with the file's name.
+  std::string bytes;
+  {
+    std::ifstream in(path, std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  const auto write = [&](const std::string& b) {
+    std::ofstream(path, std::ios::binary | std::ios::trunc) << b;
+  };
+  std::string flipped = bytes;
+  flipped[flipped.size() / 2] ^= 0x5a;
+  write(flipped);
+  try {
+    ReadModelDatabase(path);
+    ADD_FAILURE() << "a damaged database was read";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("models.db"), std::string::npos) << e.what();
+  }
+  write(bytes.substr(0, bytes.size() / 3));
+  EXPECT_THROW(ReadModelDatabase(path), InputError);
+  write("solid cube\n");
+  EXPECT_THROW(ReadModelDatabase(path), InputError);
+  EXPECT_THROW(ReadModelDatabase(dir.path() / "absent.db"), InputError);
+}
+
+// Every model from every side: upright at eight turns and fallen on each of four sides,
+// seen by the depth camera; the detection names it and finds its pose.
+TEST(DetectPartsTest, RecognisesEveryModelFromEverySide) {
+  const std::vector<TableModel> models = LocateSampleModels();
+  const ModelDatabase& db = SampleDatabase();
+  const Eigen::Vector3d viewpoint = DepthCamFromWorld().Inverse().translation();
+  int cases = 0, right = 0, half_turns = 0, unrecognised = 0;
+  double worst_mm = 0, worst_deg = 0;
+  for (int m = 0; m < 2; ++m)
+    for (int k = 0; k < 12; ++k) {
+      TablePlacement p;
+      p.model = m;
+      p.x_mm = -60 + 10 * k;
+      p.y_mm = 40 - 7 * k;
+      if (k < 8) {
+        p.angle_rad = k * kPi / 4 + 0.1;
+      } else {
+        p.resting = Resting::kFallen;
+        p.side = k - 8;
+        p.angle_rad = 0.4 * k;
+      }
+      const TableScene scene = MakeTableScene(models, {p});
+      const DetectionResult r = DetectParts(SceneCloud(scene, 10 + k), db, Meshes(models), viewpoint);
+      ++cases;
+      ASSERT_FALSE(r.objects.empty()) << "model " << m << " case " << k;
+      EXPECT_EQ(r.objects.size(), 1u) << "model " << m << " case " << k;
+      const DetectedObject& o = r.objects[0];
+      const double mm = (o.world_from_object.translation() - scene.world_from_object[0].translation()).norm();
+      const double deg = AngleDeg(o.world_from_object, scene.world_from_object[0]);
+      std::printf("model %d case %d: %zu objects, %s %s, %.2f mm, %.2f deg (%s)\n", m, k, r.objects.size(), o.recognised ? "recognised" : "NOT",
+                  o.name.c_str(), mm, deg, o.message.c_str());
+      for (std::size_t i = 1; i < r.objects.size(); ++i)
+        std::printf("   also: %s %s, %d points (%s)\n", r.objects[i].recognised ? "recognised" : "NOT", r.objects[i].name.c_str(),
+                    r.objects[i].points, r.objects[i].message.c_str());
+      // A half turn about the table's normal is what the depth camera cannot tell apart
+      // when the features that break the symmetry (part B's ear and notch) hide behind
+      // the part; the eye-in-hand camera's top view measures the angle (its own tests).
+      const Eigen::Matrix3d relative = scene.world_from_object[0].rotation().transpose() * o.world_from_object.rotation();
+      const Eigen::AngleAxisd turn(relative);
+      const bool half_turn_about_vertical =
+          std::abs(turn.angle() - kPi) < 5 * kPi / 180 &&
+          std::abs((scene.world_from_object[0].rotation() * turn.axis()).z()) > 0.99;
+      if (!o.recognised) {
+        ++unrecognised;  // a clear "not recognised" is an answer; a wrong one is not
+        continue;
+      }
+      EXPECT_EQ(o.model, m) << "case " << k << ": recognised as the wrong model";
+      if (o.model != m) continue;
+      ++right;
+      worst_mm = std::max(worst_mm, mm);
+      if (half_turn_about_vertical) {
+        ++half_turns;
+      } else {
+        worst_deg = std::max(worst_deg, deg);
+      }
+    }
+  ::testing::Test::RecordProperty("half_turns", half_turns);
+  ::testing::Test::RecordProperty("unrecognised", unrecognised);
+  std::printf("%d of %d right, %d not recognised; worst %.2f mm, %.2f deg; %d half turns about the vertical\n", right,
+              cases, unrecognised, worst_mm, worst_deg, half_turns);
+  // Every answer right, and at least 9 in 10 views answered.
+  EXPECT_EQ(right + unrecognised, cases);
+  EXPECT_GE(right, 0.9 * cases);
+  EXPECT_LT(worst_mm, 5.0);   // the rough stage's target (issue: <= 5 mm)
+  EXPECT_LT(worst_deg, 8.0);  // rough: the 2D stage starts from it
+}
+
+TEST(DetectPartsTest, AnUnknownObjectIsNotRecognised) {
+  std::vector<TableModel> models = LocateSampleModels();
+  TableModel can;
+  can.name = "can";
+  can.mesh = std::make_shared<const Mesh>(MakeCylinder(30, 90, 48));
+  models.push_back(can);
+  TablePlacement p;
+  p.model = 2;
+  const TableScene scene = MakeTableScene(models, {p});
+  models.pop_back();
+  const DetectionResult r = DetectParts(SceneCloud(scene, 3), SampleDatabase(), Meshes(models),
+                                        DepthCamFromWorld().Inverse().translation());
+  ASSERT_EQ(r.objects.size(), 1u);
+  EXPECT_FALSE(r.objects[0].recognised) << r.objects[0].name << ": " << r.objects[0].message;
+  EXPECT_NE(r.objects[0].message.find("not recognised"), std::string::npos);
+}
+
+TEST(DetectPartsTest, SameAnswerWhateverTheThreadCount) {
+  const std::vector<TableModel> models = LocateSampleModels();
+  RandomTableOptions random;
+  random.seed = 5;
+  const TableScene scene = MakeTableScene(models, RandomPlacements(models, random));
+  const PointCloud cloud = SceneCloud(scene, 5);
+  const Eigen::Vector3d viewpoint = DepthCamFromWorld().Inverse().translation();
+  const auto run = [&](int threads) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    return DetectParts(cloud, SampleDatabase(), Meshes(models), viewpoint);
+  };
+  const DetectionResult one = run(1), two = run(2);
+  ASSERT_EQ(one.objects.size(), two.objects.size());
+  ASSERT_EQ(one.objects.size(), 2u);
+  for (std::size_t i = 0; i < one.objects.size(); ++i) {
+    EXPECT_EQ(one.objects[i].model, two.objects[i].model);
+    EXPECT_EQ(one.objects[i].world_from_object.matrix(), two.objects[i].world_from_object.matrix());
+  }
+}
+
+}  // namespace
+}  // namespace cadinspect
