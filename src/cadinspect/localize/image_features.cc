@@ -3,7 +3,18 @@
 #include <algorithm>
 #include <numeric>
 
+#include "cadinspect/util/check.h"
+
 namespace cadinspect {
+
+cv::Mat ToGrey8(const cv::Mat& image) {
+  CADINSPECT_CHECK(image.channels() == 1) << "grey images only";
+  if (image.type() == CV_8U) return image;
+  CADINSPECT_CHECK(image.depth() == CV_32F || image.depth() == CV_64F) << "CV_8U or float images";
+  cv::Mat grey;
+  image.convertTo(grey, CV_8U, 255.0);  // saturating
+  return grey;
+}
 
 ImageFeatures OrderedFeatures(const std::vector<cv::KeyPoint>& keypoints, const cv::Mat& descriptors, int max_features) {
   std::vector<int> order(keypoints.size());

@@ -10,6 +10,9 @@
 
 namespace cadinspect {
 
+// A one-channel image as 8-bit grey: CV_8U as it is, float (0..1) scaled and saturated.
+cv::Mat ToGrey8(const cv::Mat& image);
+
 struct ImageFeatures {
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;  // one row per keypoint

@@ -79,15 +79,6 @@ namespace {
 
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 
-cv::Mat ToGrey8(const cv::Mat& image) {
-  CADINSPECT_CHECK(image.channels() == 1) << "grey images only";
-  if (image.type() == CV_8U) return image;
-  CADINSPECT_CHECK(image.depth() == CV_32F || image.depth() == CV_64F) << "CV_8U or float images";
-  cv::Mat grey;
-  image.convertTo(grey, CV_8U, 255.0);  // saturating
-  return grey;
-}
-
 using Features = ImageFeatures;
 
 // AKAZE keypoints and MLDB descriptors, the strongest max_features in a fixed order.

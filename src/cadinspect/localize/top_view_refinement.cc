@@ -101,15 +101,6 @@ namespace {
 constexpr double kRadToDeg = 180.0 / std::numbers::pi;
 constexpr float kSiftUpscaleOffsetPx = 0.25f;
 
-cv::Mat ToGrey8(const cv::Mat& image) {
-  CADINSPECT_CHECK(image.channels() == 1) << "grey images only";
-  if (image.type() == CV_8U) return image;
-  CADINSPECT_CHECK(image.depth() == CV_32F || image.depth() == CV_64F) << "CV_8U or float images";
-  cv::Mat grey;
-  image.convertTo(grey, CV_8U, 255.0);  // saturating
-  return grey;
-}
-
 using Features = ImageFeatures;
 
 // SIFT keypoints and descriptors, the strongest sift_features in a fixed order.
