@@ -20,5 +20,6 @@ Action RegisterInspect(CLI::App& app);
 Action RegisterEvaluate(CLI::App& app);
 Action RegisterPlan(CLI::App& app);
 Action RegisterPores(CLI::App& app);
+Action RegisterLocate(CLI::App& app);
 
 }  // namespace cadinspect::app

@@ -23,6 +23,6 @@ cadinspect_module(plan DEPS cadinspect_compare cadinspect_io GLPK::glpk TBB::tbb
 cadinspect_module(localize DEPS cadinspect_compare opencv_features2d opencv_calib3d PCL::pcl TEST_DEPS cadinspect_sim)
 cadinspect_module(inspect_assembly FOLDER inspect/assembly DEPS cadinspect_localize cadinspect_io TEST_DEPS cadinspect_sim cadinspect_plan cadinspect_eval)
 cadinspect_module(inspect_pores FOLDER inspect/pores DEPS cadinspect_localize cadinspect_plan cadinspect_sim opencv_imgproc TEST_DEPS cadinspect_sim)
-cadinspect_module(locate DEPS cadinspect_localize TEST_DEPS cadinspect_sim)
+cadinspect_module(locate DEPS cadinspect_localize cadinspect_sim)
 cadinspect_module(eval DEPS cadinspect_util)
 cadinspect_module(report DEPS cadinspect_inspect_assembly cadinspect_inspect_pores cadinspect_eval cadinspect_plan SQLite::SQLite3 TEST_DEPS cadinspect_sim)

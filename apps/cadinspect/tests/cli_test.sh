@@ -25,7 +25,7 @@ check() {  # check NAME EXPECTED_RC STDERR_PATTERN -- command...
 check version 0 '^cadinspect [0-9]+\.[0-9]+' -- "$bin" version
 check help 0 'simulate' -- "$bin" help
 check help-command 0 '--out' -- "$bin" help render
-for command in info render simulate plan pores demo; do
+for command in info render simulate plan pores locate demo; do
   check "$command --help" 0 'Usage|OPTIONS|Options' -- "$bin" "$command" --help
 done
 check no-command 2 'Commands|Subcommands|SUBCOMMANDS' -- "$bin"
@@ -93,6 +93,12 @@ check pores-bad-focal 2 'focal' -- "$bin" pores --focal 10 --out "$work/pores4"
 check pores-bad-rotation-error 2 "rotation-error" -- "$bin" pores --rotation-error 8 4 --out "$work/pores4b"
 check pores-bad-translation-error 2 "translation-error" -- "$bin" pores --translation-error -1 5 --out "$work/pores4c"
 check pores-overlap-printed 0 "mean overlap with the planned window" -- "$bin" pores --shape flat --width 24 --height 24 --singles 4 --clusters 1 --cluster-size 2 --rotation-error 0 0 --out "$work/pores4d"
+# locate: the paper-001 experiments on the simulated cell
+check locate-assembly 0 'assemblies 1 of 1' -- "$bin" locate --simulate 3 --assemblies 1 --out "$work/locate"
+check locate-format 0 '"cadinspect.locate/1"' -- grep '"format"' "$work/locate/result.json"
+check locate-summary 0 'refined_max_error_mm' -- grep 'refined_max_error_mm' "$work/locate/result.json"
+check locate-bad-experiment 2 'simulate' -- "$bin" locate --simulate 4 --out "$work/locate2"
+check locate-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" locate --simulate 3 --assemblies 1 --out "$work/locate"
 check pores-export 0 'wrote' -- "$bin" pores --shape flat --width 24 --height 24 --singles 10 --clusters 2 --cluster-size 4 --export "$work/mold" --out "$work/pores5"
 for f in nominal/pores.json nominal/flat.stl printed/pores.json printed/flat.stl; do
   if [ -s "$work/mold/$f" ]; then pass "pores --export wrote $f"; else fail "pores --export did not write $f"; fi

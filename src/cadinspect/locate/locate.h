@@ -71,6 +71,9 @@ class PartLocator {
                       const EyeInHandCapture& capture) const;
 
   const ModelDatabase& database() const { return database_; }
+  const TopViewReference& reference(int model) const { return references_.at(static_cast<std::size_t>(model)); }
+  const Camera& eye_camera() const { return eye_camera_; }
+  const LocateOptions& options() const { return options_; }
   const std::vector<LocateModel>& models() const { return models_; }
 
  private:
