@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -32,7 +33,7 @@ struct ExperimentRecord {
   bool recognised = false, refined = false;
   double rough_dx_mm = 0, rough_dy_mm = 0, rough_error_mm = 0;
   double refined_error_mm = 0, refined_error_deg = 0;
-  double measured_angle_deg = 0;  // experiment 2
+  double measured_angle_deg = std::numeric_limits<double>::quiet_NaN();  // experiment 2 only
 };
 
 struct ExperimentResult {
