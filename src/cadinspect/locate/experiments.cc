@@ -16,40 +16,11 @@ namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-Camera Webcam() { return Camera::Pinhole(1920, 1080, 1400, 1400, 959.5, 539.5); }
-
-Rigid3 DepthCamFromWorld() {
-  return Rigid3::LookAt(Eigen::Vector3d(0, -850, 700), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
-}
-
 double WrapDeg(double a) {
   while (a > 180) a -= 360;
   while (a <= -180) a += 360;
   return a;
 }
-
-// One simulated cell: the scene, a depth image, the eye-in-hand camera.
-struct Cell {
-  TableScene scene;
-  PointCloud cloud;
-  std::unique_ptr<SimCamera> eye;
-  std::uint64_t shots = 0;
-  Cell(const std::vector<TableModel>& models, const std::vector<TablePlacement>& placements, std::uint64_t seed) {
-    scene = MakeTableScene(models, placements);
-    DepthCameraOptions depth;
-    depth.seed = seed;
-    const SimDepthCamera kinect(scene.assembly, KinectOneDepthCamera(), depth);
-    const Rigid3 cam_from_world = DepthCamFromWorld();
-    cloud = DepthToCloud(kinect.Capture(cam_from_world), kinect.camera(), cam_from_world.Inverse());
-    SimCameraOptions o;
-    o.seed = seed;
-    eye = std::make_unique<SimCamera>(MakeTrueScene(scene.assembly, {}), Webcam(), o);
-  }
-  LocateResult Locate(const PartLocator& locator) {
-    return locator.Locate(cloud, DepthCamFromWorld().Inverse().translation(),
-                          [&](const Rigid3& pose) { return eye->Capture(pose, shots++); });
-  }
-};
 
 // The located object nearest to the true one of index `i` (by position), or null.
 const LocatedObject* Match(const LocateResult& r, const TableScene& scene, std::size_t i) {
@@ -85,6 +56,36 @@ ExperimentRecord Score(const LocatedObject* o, const TableScene& scene, std::siz
 
 }  // namespace
 
+Camera CellWebcam() { return Camera::Pinhole(1920, 1080, 1400, 1400, 959.5, 539.5); }
+
+Rigid3 CellDepthCamFromWorld() {
+  return Rigid3::LookAt(Eigen::Vector3d(0, -850, 700), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
+}
+
+SimulatedCell::SimulatedCell(const std::vector<TableModel>& models, const std::vector<TablePlacement>& placements,
+                             std::uint64_t seed) {
+  scene = MakeTableScene(models, placements);
+  DepthCameraOptions depth;
+  depth.seed = seed;
+  const SimDepthCamera kinect(scene.assembly, KinectOneDepthCamera(), depth);
+  const Rigid3 cam_from_world = CellDepthCamFromWorld();
+  cloud = DepthToCloud(kinect.Capture(cam_from_world), kinect.camera(), cam_from_world.Inverse());
+  SimCameraOptions o;
+  o.seed = seed;
+  eye = std::make_unique<SimCamera>(MakeTrueScene(scene.assembly, {}), CellWebcam(), o);
+}
+
+LocateResult SimulatedCell::Locate(const PartLocator& locator) {
+  return locator.Locate(cloud, CellDepthCamFromWorld().Inverse().translation(),
+                        [&](const Rigid3& pose) { return eye->Capture(pose, shots++); });
+}
+
+std::vector<LocateModel> ToLocateModels(const std::vector<TableModel>& models) {
+  std::vector<LocateModel> out;
+  for (const TableModel& m : models) out.push_back({m.name, m.mesh, m.material});
+  return out;
+}
+
 void ExperimentOptions::Check() const {
   if (experiment < 1 || experiment > 3) throw InputError("<options>", "--simulate", "expected 1, 2 or 3");
   if (runs < 1 || runs > 1000) throw InputError("<options>", "--runs", "expected 1..1000");
@@ -96,9 +97,7 @@ ExperimentResult RunLocateExperiment(const ExperimentOptions& options) {
   options.Check();
   const auto start = std::chrono::steady_clock::now();
   const std::vector<TableModel> models = LocateSampleModels();
-  std::vector<LocateModel> locate_models;
-  for (const TableModel& m : models) locate_models.push_back({m.name, m.mesh, m.material});
-  const PartLocator locator(locate_models, Webcam(), options.locate);
+  const PartLocator locator(ToLocateModels(models), CellWebcam(), options.locate);
   ExperimentResult out;
   out.experiment = options.experiment;
   Random random(options.seed);
@@ -121,7 +120,7 @@ ExperimentResult RunLocateExperiment(const ExperimentOptions& options) {
           p.x_mm = -75 + 50 * (position % 4);
           p.y_mm = -75 + 50 * (position / 4);
           p.angle_rad = random.Uniform(-kPi, kPi);
-          Cell cell(models, {p}, random.Next());
+          SimulatedCell cell(models, {p}, random.Next());
           const LocateResult r = cell.Locate(locator);
           ExperimentRecord rec = Score(Match(r, cell.scene, 0), cell.scene, 0, models[m].name);
           rec.position = position;
@@ -134,7 +133,7 @@ ExperimentResult RunLocateExperiment(const ExperimentOptions& options) {
         TablePlacement p;
         p.model = static_cast<int>(m);
         p.angle_rad = angle_deg * kPi / 180;
-        Cell cell(models, {p}, random.Next());
+        SimulatedCell cell(models, {p}, random.Next());
         // The camera centred above the part, as the paper's experiment aligns it.
         const TopViewReference& reference = locator.reference(static_cast<int>(m));
         const Rigid3 cam_from_world = DownwardCameraFromTable(0, 0, reference.camera_height_mm, p.angle_rad);
@@ -167,7 +166,7 @@ ExperimentResult RunLocateExperiment(const ExperimentOptions& options) {
     for (int a = 0; a < options.assemblies; ++a) {
       RandomTableOptions placement;
       placement.seed = random.Next();
-      Cell cell(models, RandomPlacements(models, placement), placement.seed);
+      SimulatedCell cell(models, RandomPlacements(models, placement), placement.seed);
       const LocateResult r = cell.Locate(locator);
       bool success = true;
       for (std::size_t i = 0; i < cell.scene.world_from_object.size(); ++i) {

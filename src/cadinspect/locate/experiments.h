@@ -14,8 +14,25 @@
 #include <vector>
 
 #include "cadinspect/locate/locate.h"
+#include "cadinspect/sim/sim_camera.h"
+#include "cadinspect/sim/table_scene.h"
 
 namespace cadinspect {
+
+// The simulated cell: a table scene, the Kinect-like depth camera behind the table
+// (1.1 m from its centre, 40 degrees down) and its cloud, the eye-in-hand webcam
+// (1920 x 1080, f = 1400 px).
+Camera CellWebcam();
+Rigid3 CellDepthCamFromWorld();
+struct SimulatedCell {
+  TableScene scene;
+  PointCloud cloud;  // the depth camera's image, in the world
+  std::unique_ptr<SimCamera> eye;
+  std::uint64_t shots = 0;
+  SimulatedCell(const std::vector<TableModel>& models, const std::vector<TablePlacement>& placements, std::uint64_t seed);
+  LocateResult Locate(const PartLocator& locator);  // each capture a new noise shot
+};
+std::vector<LocateModel> ToLocateModels(const std::vector<TableModel>& models);
 
 struct ExperimentOptions {
   int experiment = 3;

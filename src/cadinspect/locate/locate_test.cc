@@ -3,53 +3,18 @@
 #include <cmath>
 #include <numbers>
 
-#include "cadinspect/locate/locate.h"
-#include "cadinspect/sim/depth_camera.h"
-#include "cadinspect/sim/sim_camera.h"
+#include "cadinspect/locate/experiments.h"
 #include "cadinspect/sim/table_scene.h"
-#include "cadinspect/sim/true_scene.h"
 
 namespace cadinspect {
 namespace {
 
 constexpr double kPi = std::numbers::pi;
 
-std::vector<LocateModel> Models(const std::vector<TableModel>& table_models) {
-  std::vector<LocateModel> out;
-  for (const TableModel& m : table_models) out.push_back({m.name, m.mesh, m.material});
-  return out;
-}
-
-Camera EyeInHandCamera() { return Camera::Pinhole(1920, 1080, 1400, 1400, 959.5, 539.5); }
-
 const PartLocator& Locator() {
-  static const PartLocator locator(Models(LocateSampleModels()), EyeInHandCamera());
+  static const PartLocator locator(ToLocateModels(LocateSampleModels()), CellWebcam());
   return locator;
 }
-
-struct Station {
-  TableScene scene;
-  Rigid3 depth_cam_from_world = Rigid3::LookAt(Eigen::Vector3d(0, -850, 700), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitZ());
-  PointCloud cloud;
-  std::unique_ptr<SimCamera> eye;
-  int shots = 0;
-
-  Station(const std::vector<TablePlacement>& placements, std::uint64_t seed) {
-    const std::vector<TableModel> models = LocateSampleModels();
-    scene = MakeTableScene(models, placements);
-    DepthCameraOptions depth;
-    depth.seed = seed;
-    const SimDepthCamera kinect(scene.assembly, KinectOneDepthCamera(), depth);
-    cloud = DepthToCloud(kinect.Capture(depth_cam_from_world), kinect.camera(), depth_cam_from_world.Inverse());
-    SimCameraOptions eye_options;
-    eye_options.seed = seed;
-    eye = std::make_unique<SimCamera>(MakeTrueScene(scene.assembly, {}), EyeInHandCamera(), eye_options);
-  }
-  LocateResult Run(const PartLocator& locator) {
-    return locator.Locate(cloud, depth_cam_from_world.Inverse().translation(),
-                          [&](const Rigid3& cam_from_world) { return eye->Capture(cam_from_world, shots++); });
-  }
-};
 
 double AngleDeg(const Rigid3& a, const Rigid3& b) {
   return Eigen::AngleAxisd(a.rotation().transpose() * b.rotation()).angle() * 180 / kPi;
@@ -63,8 +28,8 @@ TEST(PartLocatorTest, TwoStagesReachAssemblyTolerance) {
   for (std::uint64_t seed = 1; seed <= 3; ++seed) {
     RandomTableOptions random;
     random.seed = seed;
-    Station station(RandomPlacements(models, random), seed);
-    const LocateResult r = station.Run(Locator());
+    SimulatedCell station(models, RandomPlacements(models, random), seed);
+    const LocateResult r = station.Locate(Locator());
     ASSERT_EQ(r.objects.size(), 2u) << seed;
     for (const LocatedObject& o : r.objects) {
       ASSERT_TRUE(o.rough.recognised) << o.rough.message;
@@ -99,8 +64,8 @@ TEST(PartLocatorTest, AFallenPartKeepsItsRoughPoseAndSaysWhy) {
   fallen.resting = Resting::kFallen;
   fallen.side = 2;
   fallen.angle_rad = 0.7;
-  Station station({fallen}, 4);
-  const LocateResult r = station.Run(Locator());
+  SimulatedCell station(LocateSampleModels(), {fallen}, 4);
+  const LocateResult r = station.Locate(Locator());
   ASSERT_EQ(r.objects.size(), 1u);
   EXPECT_TRUE(r.objects[0].rough.recognised) << r.objects[0].rough.message;
   EXPECT_FALSE(r.objects[0].refined);
