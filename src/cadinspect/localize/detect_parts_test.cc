@@ -93,6 +93,28 @@ TEST(PointCloudTest, ClustersAreSeparatedAndSmallOnesDropped) {
   EXPECT_THROW(options.Check(), InputError);
 }
 
+TEST(PointCloudTest, VoxelDownsampleKeepsOnePointPerVoxelEvenOverARoom) {
+  // 50 points inside each of 3 voxels of 3 mm, the corners 9 m apart: 27e9 voxels between
+  // them, more than PCL's grid indexes (alone it would return all 150 points).
+  PointCloud cloud;
+  const Eigen::Vector3f corners[] = {{0.5f, 0.5f, 0.5f}, {9000.5f, 9000.5f, 9000.5f}, {4500.5f, 12.5f, 9000.5f}};
+  for (const Eigen::Vector3f& c : corners)
+    for (int i = 0; i < 50; ++i) cloud.points.push_back(c + Eigen::Vector3f(0.04f * (i % 5), 0.04f * (i / 5 % 5), 0.1f * (i / 25)));
+  const PointCloud down = VoxelDownsample(cloud, 3.0);
+  ASSERT_EQ(down.size(), 3u);
+  for (const Eigen::Vector3f& c : corners) {
+    int near = 0;
+    for (const Eigen::Vector3f& p : down.points) near += (p - c).norm() < 0.3f;
+    EXPECT_EQ(near, 1) << c.transpose();
+  }
+  // A small cloud: the same voxels as one grid (the 3 x 3 grid points 2 mm apart fall in
+  // 2 x 2 voxels of 3 mm).
+  PointCloud small;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) small.points.emplace_back(0.5f + 2.0f * i, 0.5f + 2.0f * j, 0.5f);
+  EXPECT_EQ(VoxelDownsample(small, 3.0).size(), 4u);
+}
+
 TEST(PointCloudTest, SacIaAndIcpRecoverAKnownPoseWithinTheirBasin) {
   const ModelDatabase& db = SampleDatabase();
   // A view of part A moved by a known pose; SAC-IA from its FPFH and ICP recover it.

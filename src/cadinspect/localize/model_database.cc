@@ -242,7 +242,7 @@ void WriteModelDatabase(const ModelDatabase& db, const std::filesystem::path& pa
 ModelDatabase ReadModelDatabase(const std::filesystem::path& path) {
   const std::string file = path.string();
   std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(file, "", "expected a readable model database (cadinspect locate --build-database)");
+  if (!in) throw InputError(file, "", "expected a readable model database (written by cadinspect locate --database)");
   std::stringstream buffer;
   buffer << in.rdbuf();
   const std::string bytes = buffer.str();
@@ -310,7 +310,7 @@ ModelDatabase ReadModelDatabase(const std::filesystem::path& path) {
 }
 
 void CheckModels(const ModelDatabase& db, const std::vector<NamedMesh>& models, const std::filesystem::path& path) {
-  const std::string hint = "; rebuild it with --build-database";
+  const std::string hint = "; delete it and run cadinspect locate --database again to rebuild it";
   if (db.models.size() != models.size())
     throw InputError(path.string(), "models", "expected " + std::to_string(models.size()) + " models, the database has " +
                                                   std::to_string(db.models.size()) + hint);

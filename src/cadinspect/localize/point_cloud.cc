@@ -154,6 +154,26 @@ PointCloud CropToBox(const PointCloud& cloud, const Eigen::AlignedBox3f& box) {
 PointCloud VoxelDownsample(const PointCloud& cloud, double leaf_mm) {
   CADINSPECT_CHECK(leaf_mm > 0) << "leaf must be > 0";
   if (cloud.empty()) return {};
+  // PCL's grid indexes voxels with 32-bit integers and, for a cloud spanning more voxels,
+  // returns it unfiltered (a room-sized recorded scene at 3 mm). Its voxels are aligned
+  // to absolute multiples of the leaf, so halves split at such a multiple give the same
+  // voxels: split along the longest side until each half fits.
+  Eigen::AlignedBox3f box;
+  for (const Eigen::Vector3f& p : cloud.points) box.extend(p);
+  const Eigen::Array3d cells = (box.max().cast<double>().array() / leaf_mm).floor() - (box.min().cast<double>().array() / leaf_mm).floor() + 1;
+  if (cells.prod() > 1e9) {
+    int axis = 0;
+    cells.maxCoeff(&axis);
+    const double split = leaf_mm * std::floor(0.5 * (box.min()[axis] + box.max()[axis]) / leaf_mm);
+    std::vector<int> low, high;
+    for (std::size_t i = 0; i < cloud.size(); ++i) (cloud.points[i][axis] < split ? low : high).push_back(static_cast<int>(i));
+    if (!low.empty() && !high.empty()) {
+      PointCloud out = VoxelDownsample(cloud.Subset(low), leaf_mm);
+      const PointCloud rest = VoxelDownsample(cloud.Subset(high), leaf_mm);
+      out.points.insert(out.points.end(), rest.points.begin(), rest.points.end());
+      return out;
+    }
+  }
   XyzCloud::Ptr xyz = ToXyz(cloud);
   pcl::VoxelGrid<pcl::PointXYZ> grid;
   grid.setInputCloud(xyz);
