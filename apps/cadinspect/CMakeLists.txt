@@ -5,7 +5,7 @@ target_compile_definitions(cadinspect PRIVATE CADINSPECT_VERSION="${PROJECT_VERS
 
 if(CADINSPECT_TESTS)
   add_test(NAME cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_test.sh $<TARGET_FILE:cadinspect>)
-  set_tests_properties(cli_test PROPERTIES ENVIRONMENT "CADINSPECT_SHARED_DIR=${CADINSPECT_SHARED_DIR}" TIMEOUT 300)
+  set_tests_properties(cli_test PROPERTIES ENVIRONMENT "CADINSPECT_SHARED_DIR=${CADINSPECT_SHARED_DIR}" TIMEOUT 900)
   # report.html in headless Chromium (scripts/setup-deps.sh installs it; fails without it).
   add_test(NAME report_chromium_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/report_chromium_test.sh $<TARGET_FILE:cadinspect>)
   set_tests_properties(report_chromium_test PROPERTIES TIMEOUT 300)

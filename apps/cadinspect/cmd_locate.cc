@@ -1,31 +1,191 @@
-// cadinspect locate: locating parts with a 3D then a 2D camera (paper 001). Today on the
-// simulated cell only (--simulate 1|2|3: the paper's experiments); recorded scenes are
-// not read yet (docs/LOCATING.md).
+// cadinspect locate: locating parts with a 3D then a 2D camera (paper 001).
+//   --cloud F | --depth F --intrinsics F, with --model F ...: the 3D stage on a recorded
+//     scene (recorded_scene.h) -> result.json with each object's model and pose;
+//   --simulate 1|2|3: the paper's experiments on the simulated cell;
+//   --write-sample: one simulated scene written as a recording, to try the first.
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <optional>
+#include <set>
 
 #include "commands.h"
+#include "cadinspect/geometry/mesh_io.h"
+#include "cadinspect/io/json_pose.h"
 #include "cadinspect/locate/experiments.h"
+#include "cadinspect/locate/recorded_scene.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/files.h"
 #include "cadinspect/util/json.h"
 
 namespace cadinspect::app {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Options {
+  int simulate = 0, runs = 10, assemblies = 10;
+  std::uint64_t seed = 1;
+  std::string cloud, depth, intrinsics, sensor_pose, database, units = "mm";
+  std::vector<std::string> models;
+  double max_range_mm = 3000, height_mm = 300;
+  bool write_sample = false;
+  double fallen_share = 0;
+  std::string out;
+  bool overwrite = false;
+};
+
+Json PointJson(const Eigen::Vector3d& p) { return Json::array({p.x(), p.y(), p.z()}); }
+
+int RunSimulate(const Options& o);
+
+int RunRecorded(const Options& o) {
+  if (o.models.empty()) throw InputError("<option>", "--model", "expected at least one CAD model (STL, OBJ, PLY or STEP)");
+  double millimetres_per_unit = 1;
+  if (o.units == "m") millimetres_per_unit = 1000;
+  else if (o.units != "mm") throw InputError("<option>", "--units", "expected mm or m, got '" + o.units + "'");
+  RecordedLocateOptions options;
+  options.table.max_range_mm = o.max_range_mm;
+  options.table.above_mm = o.height_mm;
+  options.Check();
+  // Inputs first: every error before any work.
+  std::vector<NamedMesh> meshes;
+  std::set<std::string> names;
+  for (const std::string& file : o.models) {
+    const std::string name = fs::path(file).stem().string();
+    if (!names.insert(name).second)
+      throw InputError(file, "", "expected a model name (the file's stem) not given twice: '" + name + "'");
+    meshes.push_back({name, ReadMesh(file)});
+  }
+  PointCloud cloud;
+  std::optional<Rigid3> world_from_sensor;
+  Json input = {{"models", o.models}};
+  if (!o.cloud.empty()) {
+    if (!o.intrinsics.empty()) throw InputError("<option>", "--intrinsics", "expected only with --depth");
+    cloud = ReadSceneCloud(o.cloud, millimetres_per_unit);
+    input["cloud"] = o.cloud;
+    input["units"] = o.units;
+  } else {
+    if (o.intrinsics.empty()) throw InputError("<option>", "--intrinsics", "expected the depth camera's JSON with --depth");
+    if (o.units != "mm") throw InputError("<option>", "--units", "expected only with --cloud (a depth PNG's unit is depth_unit_mm)");
+    const DepthCameraFile sensor = ReadDepthCameraJson(o.intrinsics);
+    cloud = ReadDepthPng(o.depth, sensor);
+    world_from_sensor = sensor.world_from_sensor;
+    input["depth"] = o.depth;
+    input["intrinsics"] = o.intrinsics;
+  }
+  if (!o.sensor_pose.empty()) {
+    if (world_from_sensor) throw InputError(o.sensor_pose, "", "expected one sensor pose: " + o.intrinsics + " has world_from_sensor already");
+    world_from_sensor = ParsePose(JsonNode::Load(o.sensor_pose)["world_from_sensor"]);
+    input["sensor_pose"] = o.sensor_pose;
+  }
+  ModelDatabase database;
+  if (!o.database.empty() && fs::exists(o.database)) {
+    database = ReadModelDatabase(o.database);
+    CheckModels(database, meshes, o.database);
+    input["database"] = o.database;
+  }
+  PrepareOutputFolder(o.out, o.overwrite);
+
+  const auto start = std::chrono::steady_clock::now();
+  const auto seconds = [&] { return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(); };
+  if (database.models.empty()) {
+    database = BuildModelDatabase(meshes);
+    if (!o.database.empty()) {
+      WriteModelDatabase(database, o.database);
+      input["database_written"] = o.database;
+    }
+  }
+  const double database_s = seconds();
+  const RecordedLocateResult r = LocateInRecordedScene(cloud, world_from_sensor, database, meshes, options);
+
+  Json objects = Json::array();
+  int recognised = 0;
+  for (std::size_t i = 0; i < r.detection.objects.size(); ++i) {
+    const DetectedObject& d = r.detection.objects[i];
+    recognised += d.recognised;
+    objects.push_back({{"model", d.name},
+                       {"recognised", d.recognised},
+                       {"message", d.message},
+                       {"world_from_object", PoseToJson(r.world_from_object[i])},
+                       {"sensor_from_object", PoseToJson(r.sensor_from_object[i])},
+                       {"rms_mm", d.rms_mm},
+                       {"scene_explained", d.scene_explained},
+                       {"model_explained", d.model_explained},
+                       {"fitness", std::min(d.scene_explained, d.model_explained)},
+                       {"cluster", d.cluster},
+                       {"points", d.points},
+                       {"centroid_in_world_mm", PointJson(r.table.world_from_table * d.centroid)}});
+  }
+  Json table = {{"found", r.table.found}, {"message", r.table.message}, {"points_in_range", r.table.points_in_range},
+                {"inliers", r.table.inliers}};
+  if (r.table.found) {
+    table["world_from_table"] = PoseToJson(r.table.world_from_table);
+    table["crop_min_mm"] = PointJson(r.table.crop_in_table.min().cast<double>());
+    table["crop_max_mm"] = PointJson(r.table.crop_in_table.max().cast<double>());
+    table["noise_mm"] = r.detection.noise_mm;
+  }
+  Json stage_seconds = Json::object();
+  for (const auto& [stage, s] : r.detection.seconds) stage_seconds[stage] = s;
+  const double total_s = seconds();
+  const Json summary = {{"table_found", r.table.found},
+                        {"scene_points", static_cast<int>(cloud.size())},
+                        {"clusters", r.detection.clusters},
+                        {"objects", static_cast<int>(objects.size())},
+                        {"recognised", recognised},
+                        {"not_recognised", static_cast<int>(objects.size()) - recognised},
+                        {"database_seconds", database_s},
+                        {"seconds", total_s},
+                        {"stage_seconds", stage_seconds}};
+  const fs::path out(o.out);
+  WriteJsonFile(out / "result.json", {{"format", "cadinspect.locate/1"},
+                                      {"input", input},
+                                      {"world_from_sensor", PoseToJson(r.world_from_sensor)},
+                                      {"table", table},
+                                      {"objects", objects},
+                                      {"summary", summary}});
+  if (!r.table.found) {
+    std::cout << "locate: " << r.table.message << "; nothing located\n";
+  } else {
+    std::cout << "locate: " << r.table.message << "\n";
+    for (std::size_t i = 0; i < r.detection.objects.size(); ++i) {
+      const DetectedObject& d = r.detection.objects[i];
+      const Eigen::Vector3d t = r.world_from_object[i].translation();
+      std::cout << std::fixed << std::setprecision(1) << "  object " << i << ": "
+                << (d.recognised ? d.name : "not recognised") << " at (" << t.x() << ", " << t.y() << ", " << t.z()
+                << ") mm; " << d.message << "\n";
+    }
+    std::cout << "locate: " << recognised << " of " << objects.size() << " objects recognised, " << r.detection.clusters
+              << " clusters";
+  }
+  std::cout << std::fixed << std::setprecision(1) << " (" << total_s << " s)\nwrote " << (out / "result.json").string() << "\n";
+  return 0;
+}
+
+}  // namespace
 
 Action RegisterLocate(CLI::App& app) {
-  struct Options {
-    int simulate = 0, runs = 10, assemblies = 10;
-    std::uint64_t seed = 1;
-    std::string out;
-    bool overwrite = false;
-  };
   auto o = std::make_shared<Options>();
+  app.add_option("--cloud", o->cloud, "a recorded scene: point cloud (PCD or PLY, x y z) from the depth camera")
+      ->check(CLI::ExistingFile);
+  app.add_option("--units", o->units, "--cloud's unit: mm or m (PCL's clouds are in metres)")->capture_default_str();
+  app.add_option("--depth", o->depth, "a recorded scene: 16-bit depth PNG (0 = no depth), with --intrinsics")
+      ->check(CLI::ExistingFile);
+  app.add_option("--intrinsics", o->intrinsics, "the depth camera's JSON (cadinspect.depth_camera/1, docs/LOCATING.md)");
+  app.add_option("--model", o->models, "a CAD model to look for (STL, OBJ, PLY or STEP, mm); repeat for each");
+  app.add_option("--sensor-pose", o->sensor_pose,
+                 "JSON with world_from_sensor (16 numbers): report poses in that world (default: the sensor's frame)");
+  app.add_option("--database", o->database, "model database file: read when it exists (models checked), else built and written");
+  app.add_option("--max-range", o->max_range_mm, "ignore points farther from the sensor (mm; 0: none)")->capture_default_str();
+  app.add_option("--height", o->height_mm, "look for parts up to this far above the table (mm)")->capture_default_str();
   app.add_option("--simulate", o->simulate,
                  "run the paper's experiment on the simulated cell: 1 (16 grid positions x runs), 2 (0 and 90 degree "
-                 "stability), 3 (random assemblies)")
-      ->required();
+                 "stability), 3 (random assemblies)");
+  app.add_flag("--write-sample", o->write_sample,
+               "write one simulated scene as a recording (depth.png, depth_camera.json, cloud.pcd, models/, truth.json) to --out");
+  app.add_option("--fallen-share", o->fallen_share, "--write-sample: share of parts lying on a side")->capture_default_str();
   app.add_option("--runs", o->runs, "experiment 1: runs per grid position; 2: data points per orientation")
       ->capture_default_str();
   app.add_option("--assemblies", o->assemblies, "experiment 3: assemblies")->capture_default_str();
@@ -33,6 +193,28 @@ Action RegisterLocate(CLI::App& app) {
   app.add_option("--out", o->out, "output folder for result.json")->required();
   app.add_flag("--overwrite", o->overwrite, "replace the files of an existing output folder");
   return [o]() {
+    const int modes = (o->simulate != 0) + !o->cloud.empty() + !o->depth.empty() + o->write_sample;
+    if (modes != 1)
+      throw InputError("<option>", "--cloud/--depth/--simulate/--write-sample",
+                       "expected exactly one: a recorded scene (--cloud or --depth), --simulate N or --write-sample");
+    if (o->write_sample) {
+      WriteSimulatedRecording(o->out, o->seed, o->fallen_share, o->overwrite);
+      std::cout << "wrote a simulated recording (seed " << o->seed << ") to " << o->out
+                << ": try cadinspect locate --depth " << (fs::path(o->out) / "depth.png").string() << " --intrinsics "
+                << (fs::path(o->out) / "depth_camera.json").string() << " --model "
+                << (fs::path(o->out) / "models" / "part_a.stl").string() << " --model "
+                << (fs::path(o->out) / "models" / "part_b.stl").string() << " --out DIR\n";
+      return 0;
+    }
+    if (o->simulate == 0) return RunRecorded(*o);
+    return RunSimulate(*o);
+  };
+}
+
+namespace {
+
+int RunSimulate(const Options& opt) {
+    const Options* o = &opt;
     ExperimentOptions options;
     options.experiment = o->simulate;
     options.runs = o->runs;
@@ -77,7 +259,8 @@ Action RegisterLocate(CLI::App& app) {
     for (const auto& [name, value] : r.angle_spread_deg) std::cout << "; spread " << name << ": " << value << " deg";
     std::cout << std::setprecision(1) << " (" << r.seconds << " s)\nwrote " << (out / "result.json").string() << "\n";
     return 0;
-  };
 }
+
+}  // namespace
 
 }  // namespace cadinspect::app

@@ -99,6 +99,27 @@ check locate-format 0 '"cadinspect.locate/1"' -- grep '"format"' "$work/locate/r
 check locate-summary 0 'refined_max_error_mm' -- grep 'refined_max_error_mm' "$work/locate/result.json"
 check locate-bad-experiment 2 'simulate' -- "$bin" locate --simulate 4 --out "$work/locate2"
 check locate-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" locate --simulate 3 --assemblies 1 --out "$work/locate"
+# locate on a recorded scene: a simulated one written as files, read back as a user's
+rec="$work/rec"
+check locate-write-sample 0 'wrote a simulated recording' -- "$bin" locate --write-sample --seed 2 --out "$rec"
+for f in depth.png depth_camera.json cloud.pcd models/part_a.stl models/part_b.stl truth.json; do
+  if [ -s "$rec/$f" ]; then pass "locate --write-sample wrote $f"; else fail "locate --write-sample did not write $f"; fi
+done
+models=(--model "$rec/models/part_a.stl" --model "$rec/models/part_b.stl")
+check locate-depth 0 '2 of 2 objects recognised' -- "$bin" locate --depth "$rec/depth.png" --intrinsics "$rec/depth_camera.json" "${models[@]}" --database "$work/parts.db" --out "$work/loc-depth"
+check locate-depth-poses 0 '"sensor_from_object"' -- grep '"sensor_from_object"' "$work/loc-depth/result.json"
+check locate-database-written 0 '' -- test -s "$work/parts.db"
+check locate-database-other-models 2 'parts.db.*models' -- "$bin" locate --cloud "$rec/cloud.pcd" --model "$rec/models/part_a.stl" --database "$work/parts.db" --out "$work/loc-x1"
+check locate-no-model 2 'model' -- "$bin" locate --cloud "$rec/cloud.pcd" --out "$work/loc-x2"
+check locate-two-inputs 2 'exactly one' -- "$bin" locate --cloud "$rec/cloud.pcd" --simulate 1 "${models[@]}" --out "$work/loc-x3"
+check locate-depth-without-intrinsics 2 'intrinsics' -- "$bin" locate --depth "$rec/depth.png" "${models[@]}" --out "$work/loc-x4"
+check locate-bad-units 2 'units' -- "$bin" locate --cloud "$rec/cloud.pcd" --units km "${models[@]}" --out "$work/loc-x5"
+check locate-missing-model 2 'nope.stl' -- "$bin" locate --cloud "$rec/cloud.pcd" --model "$work/nope.stl" --out "$work/loc-x6"
+check locate-model-as-cloud 2 'part_a.stl' -- "$bin" locate --cloud "$rec/models/part_a.stl" "${models[@]}" --out "$work/loc-x7"
+sed 's/"fx"/"focal"/' "$rec/depth_camera.json" > "$work/bad_camera.json"
+check locate-bad-intrinsics 2 'bad_camera.json.*fx' -- "$bin" locate --depth "$rec/depth.png" --intrinsics "$work/bad_camera.json" "${models[@]}" --out "$work/loc-x8"
+check locate-8-bit-depth 2 'v00.png.*16-bit' -- "$bin" locate --depth "$work/ds/images/v00.png" --intrinsics "$rec/depth_camera.json" "${models[@]}" --out "$work/loc-x9"
+check locate-recorded-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" locate --cloud "$rec/cloud.pcd" "${models[@]}" --out "$work/loc-depth"
 check pores-export 0 'wrote' -- "$bin" pores --shape flat --width 24 --height 24 --singles 10 --clusters 2 --cluster-size 4 --export "$work/mold" --out "$work/pores5"
 for f in nominal/pores.json nominal/flat.stl printed/pores.json printed/flat.stl; do
   if [ -s "$work/mold/$f" ]; then pass "pores --export wrote $f"; else fail "pores --export did not write $f"; fi
@@ -114,6 +135,13 @@ if [ -f "$shared/data/cad/as1-oc-214.stp" ]; then
   check info-step 0 'bolt|nut' -- "$bin" info "$shared/data/cad/as1-oc-214.stp"
 else
   echo "skip info-step: $shared/data/cad not found"
+fi
+mug="$shared/data/pointclouds/table_scene_mug_stereo_textured.pcd"
+if [ -f "$mug" ]; then
+  # PCL's mug scene (metres, the camera's frame): the table found, the mug its one cluster, not part A.
+  check locate-mug-scene 0 '0 of 1 objects recognised, 1 clusters' -- "$bin" locate --cloud "$mug" --units m --model "$rec/models/part_a.stl" --out "$work/loc-mug"
+else
+  echo "skip locate-mug-scene: $mug not found"
 fi
 
 finish

@@ -5,11 +5,16 @@
 #include <cmath>
 #include <numbers>
 
+#include "cadinspect/geometry/mesh_io.h"
+#include "cadinspect/io/json_pose.h"
+#include "cadinspect/locate/recorded_scene.h"
 #include "cadinspect/sim/depth_camera.h"
 #include "cadinspect/sim/random.h"
 #include "cadinspect/sim/sim_camera.h"
 #include "cadinspect/sim/table_scene.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/files.h"
+#include "cadinspect/util/json.h"
 
 namespace cadinspect {
 namespace {
@@ -69,7 +74,8 @@ SimulatedCell::SimulatedCell(const std::vector<TableModel>& models, const std::v
   depth.seed = seed;
   const SimDepthCamera kinect(scene.assembly, KinectOneDepthCamera(), depth);
   const Rigid3 cam_from_world = CellDepthCamFromWorld();
-  cloud = DepthToCloud(kinect.Capture(cam_from_world), kinect.camera(), cam_from_world.Inverse());
+  this->depth = kinect.Capture(cam_from_world);
+  cloud = DepthToCloud(this->depth, kinect.camera(), cam_from_world.Inverse());
   SimCameraOptions o;
   o.seed = seed;
   eye = std::make_unique<SimCamera>(MakeTrueScene(scene.assembly, {}), CellWebcam(), o);
@@ -182,6 +188,38 @@ ExperimentResult RunLocateExperiment(const ExperimentOptions& options) {
   }
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
+}
+
+void WriteSimulatedRecording(const std::filesystem::path& folder, std::uint64_t seed, double fallen_share, bool overwrite) {
+  const std::vector<TableModel> models = LocateSampleModels();
+  RandomTableOptions random;
+  random.seed = seed;
+  random.fallen_share = fallen_share;
+  random.Check();
+  const std::vector<TablePlacement> placements = RandomPlacements(models, random);
+  PrepareOutputFolder(folder, overwrite);
+  const SimulatedCell cell(models, placements, seed);
+  std::filesystem::create_directories(folder / "models");
+  for (const TableModel& m : models) WriteStlBinary(*m.mesh, folder / "models" / (m.name + ".stl"));
+  DepthCameraFile sensor;
+  sensor.camera = KinectOneDepthCamera();
+  sensor.depth_unit_mm = 1.0;  // the simulated sensor's own step
+  WriteDepthPng(cell.depth, sensor.depth_unit_mm, folder / "depth.png");
+  WriteJsonFile(folder / "depth_camera.json", DepthCameraToJson(sensor));
+  WritePointCloudPcd(DepthToCloud(cell.depth, sensor.camera, Rigid3::Identity()), folder / "cloud.pcd");
+  const Rigid3 sensor_from_world = CellDepthCamFromWorld();
+  Json objects = Json::array();
+  for (std::size_t i = 0; i < cell.scene.world_from_object.size(); ++i) {
+    const Rigid3& world_from_object = cell.scene.world_from_object[i];
+    objects.push_back({{"model", models[static_cast<std::size_t>(cell.scene.model_of_object[i])].name},
+                       {"fallen", placements[i].resting != Resting::kUpright},
+                       {"sensor_from_object", PoseToJson(sensor_from_world * world_from_object)},
+                       {"world_from_object", PoseToJson(world_from_object)}});
+  }
+  WriteJsonFile(folder / "truth.json", {{"format", "cadinspect.locate_truth/1"},
+                                         {"seed", seed},
+                                         {"world_from_sensor", PoseToJson(sensor_from_world.Inverse())},
+                                         {"objects", objects}});
 }
 
 }  // namespace cadinspect

@@ -9,6 +9,7 @@
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <limits>
 #include <string>
 #include <vector>
@@ -26,7 +27,8 @@ Camera CellWebcam();
 Rigid3 CellDepthCamFromWorld();
 struct SimulatedCell {
   TableScene scene;
-  PointCloud cloud;  // the depth camera's image, in the world
+  cv::Mat depth;     // the depth camera's image (CV_32F mm, 0 = lost), pose CellDepthCamFromWorld
+  PointCloud cloud;  // that image as a cloud, in the world
   std::unique_ptr<SimCamera> eye;
   std::uint64_t shots = 0;
   SimulatedCell(const std::vector<TableModel>& models, const std::vector<TablePlacement>& placements, std::uint64_t seed);
@@ -64,5 +66,14 @@ struct ExperimentResult {
 };
 
 ExperimentResult RunLocateExperiment(const ExperimentOptions& options);
+
+// A simulated cell's scene written as a recorded one (docs/LOCATING.md), to try and test
+// `cadinspect locate --cloud / --depth`: depth.png + depth_camera.json (without the
+// sensor's pose), cloud.pcd (the same in the sensor's frame, mm), models/<name>.stl and
+// truth.json ("cadinspect.locate_truth/1": per object its model, sensor_from_object and
+// world_from_object). Parts A and B at random places (RandomPlacements with the seed and
+// fallen_share). The folder must be new or empty (PrepareOutputFolder).
+void WriteSimulatedRecording(const std::filesystem::path& folder, std::uint64_t seed, double fallen_share = 0,
+                             bool overwrite = false);
 
 }  // namespace cadinspect
