@@ -83,6 +83,8 @@ void DetectionOptions::Check() const {
   if (quick_points < 10) throw InputError("<options>", "quick_points", "expected >= 10");
   if (quick_icp_iterations < 1) throw InputError("<options>", "quick_icp_iterations", "expected >= 1");
   if (max_full_evaluations < 1) throw InputError("<options>", "max_full_evaluations", "expected >= 1");
+  if (perturb_steps < 0 || perturb_steps > 10) throw InputError("<options>", "perturb_steps", "expected 0..10");
+  if (!(perturb_yaw_deg > 0 && perturb_yaw_deg <= 45)) throw InputError("<options>", "perturb_yaw_deg", "expected 0..45 degrees");
   if (max_objects_per_cluster < 1) throw InputError("<options>", "max_objects_per_cluster", "expected >= 1");
   if (!(absorb_share > 0 && absorb_share <= 1)) throw InputError("<options>", "absorb_share", "expected 0..1");
 }
@@ -317,6 +319,21 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
                                         (turn * found.world_from_object).Inverse(), quick);
           consider(evaluate(found.model, near.target_from_source.Inverse(), found.view));
         }
+      }
+      // A best pose short of min_score may sit in a local minimum of the ICP a few degrees
+      // off the truth (part B with its pocket walls half lost: the ICP from the true pose
+      // stays there and scores 0.97, from 4 mm / 4 degrees off it ends at 0.75). Restart
+      // from it turned about the table's normal through the cluster's centroid.
+      if (options.perturb_steps > 0 && best.ok && best.score() < options.min_score && out.table.found) {
+        const Candidate found = best;
+        const Eigen::Vector3d centroid = cluster.Centroid();
+        for (int step = 1; step <= options.perturb_steps; ++step)
+          for (const int sign : {-1, 1}) {
+            const double angle = sign * step * options.perturb_yaw_deg * kHalfTurn / 180;
+            const Rigid3 turn = Rigid3::Translation(centroid) * Rigid3::AxisAngle(out.table.normal, angle) *
+                                Rigid3::Translation(-centroid);
+            consider(evaluate(found.model, turn * found.world_from_object, found.view));
+          }
       }
       out.seconds["match"] += Since(t);
       DetectedObject object;
