@@ -27,3 +27,10 @@ target_compile_definitions(pore_matching_bench PRIVATE CADINSPECT_BENCH_DIR="${C
 # RoboCam coverage planning per iteration on Sample A (docs/BENCHMARKS.md).
 add_executable(coverage_bench coverage_bench.cc)
 target_link_libraries(coverage_bench PRIVATE cadinspect_plan cadinspect_sim)
+
+# Locating parts (paper 001): 3D detection per scene and stage, 2D refinement per object,
+# on the simulated cell; --open3d runs bench/open3d_locate.py (Open3D FPFH + RANSAC + ICP)
+# on the same clusters (docs/BENCHMARKS.md).
+add_executable(locate_bench locate_bench.cc)
+target_link_libraries(locate_bench PRIVATE cadinspect_locate)
+target_compile_definitions(locate_bench PRIVATE CADINSPECT_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
