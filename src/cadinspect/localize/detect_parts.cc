@@ -84,6 +84,7 @@ void DetectionOptions::Check() const {
   if (quick_icp_iterations < 1) throw InputError("<options>", "quick_icp_iterations", "expected >= 1");
   if (max_full_evaluations < 1) throw InputError("<options>", "max_full_evaluations", "expected >= 1");
   if (perturb_steps < 0 || perturb_steps > 10) throw InputError("<options>", "perturb_steps", "expected 0..10");
+  if (reverse_icp_rounds < 0 || reverse_icp_rounds > 20) throw InputError("<options>", "reverse_icp_rounds", "expected 0..20");
   if (!(perturb_yaw_deg > 0 && perturb_yaw_deg <= 45)) throw InputError("<options>", "perturb_yaw_deg", "expected 0..45 degrees");
   if (max_objects_per_cluster < 1) throw InputError("<options>", "max_objects_per_cluster", "expected >= 1");
   if (!(absorb_share > 0 && absorb_share <= 1)) throw InputError("<options>", "absorb_share", "expected 0..1");
@@ -174,22 +175,51 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       }
       const std::size_t k = nearest.size();
       // ICP of the cluster onto the model's dense surface from a start, and both scores.
-      const auto evaluate = [&](int model_index, const Rigid3& start_world_from_object, int view_index) {
+      // Both scores of a model at a pose (the model's points the depth camera would see
+      // there returned in `visible`).
+      const auto score = [&](int model_index, const Rigid3& world_from_object, int view_index, PointCloud* visible) {
         const RegistrationTarget& surface = surfaces[static_cast<std::size_t>(model_index)];
-        const Registration refined = Icp(cluster, surface, start_world_from_object.Inverse(), options.icp);
         Candidate candidate;
         candidate.model = model_index;
         candidate.view = view_index;
-        candidate.world_from_object = refined.target_from_source.Inverse();
-        const Registration scene_fit = MeasureFit(cluster, surface, refined.target_from_source, options.inlier_mm);
-        const PointCloud visible =
-            VisibleModelPoints(*model_raycasters[static_cast<std::size_t>(model_index)], candidate.world_from_object,
-                               viewpoint, out.table, options.above_plane_mm, db.options.voxel_mm, options.sensor_edge_jump_mm);
-        const Registration model_fit = MeasureFit(visible, all_objects, Rigid3::Identity(), options.inlier_mm);
+        candidate.world_from_object = world_from_object;
+        const Registration scene_fit = MeasureFit(cluster, surface, world_from_object.Inverse(), options.inlier_mm);
+        *visible = VisibleModelPoints(*model_raycasters[static_cast<std::size_t>(model_index)], world_from_object, viewpoint,
+                                      out.table, options.above_plane_mm, db.options.voxel_mm, options.sensor_edge_jump_mm);
+        const Registration model_fit = MeasureFit(*visible, all_objects, Rigid3::Identity(), options.inlier_mm);
         candidate.ok = std::isfinite(scene_fit.rms_mm);
         candidate.rms = scene_fit.rms_mm;
         candidate.scene = scene_fit.inlier_fraction;
-        candidate.model_share = visible.empty() ? 0 : model_fit.inlier_fraction;
+        candidate.model_share = visible->empty() ? 0 : model_fit.inlier_fraction;
+        return candidate;
+      };
+      // ICP of the cluster onto the model's dense surface from a start, and both scores.
+      const auto evaluate = [&](int model_index, const Rigid3& start_world_from_object, int view_index) {
+        const Registration refined = Icp(cluster, surfaces[static_cast<std::size_t>(model_index)],
+                                         start_world_from_object.Inverse(), options.icp);
+        PointCloud visible;
+        return score(model_index, refined.target_from_source.Inverse(), view_index, &visible);
+      };
+      // Beyond the paper: a pose that explains the cluster but not the model (a part whose
+      // walls the sensor half lost fits its cluster as well a few millimetres off) gets
+      // rounds of the reverse ICP, the model's visible points onto the scene's objects,
+      // each followed by the forward ICP again; the best-scoring pose is kept.
+      const auto polish = [&](const Candidate& start) {
+        Candidate candidate = start;
+        if (!start.ok) return candidate;
+        const RegistrationTarget& surface = surfaces[static_cast<std::size_t>(start.model)];
+        IcpOptions reverse = options.icp;
+        reverse.point_to_plane = false;  // the scene's points carry no normals here
+        Rigid3 pose = start.world_from_object;
+        PointCloud visible;
+        score(start.model, pose, start.view, &visible);
+        for (int round = 0; round < options.reverse_icp_rounds && visible.size() >= 3; ++round) {
+          const Registration back = Icp(visible, all_objects, Rigid3::Identity(), reverse);
+          const Registration forward = Icp(cluster, surface, (back.target_from_source * pose).Inverse(), options.icp);
+          pose = forward.target_from_source.Inverse();
+          const Candidate next = score(start.model, pose, start.view, &visible);
+          if (next.ok && next.score() > candidate.score() + 1e-9) candidate = next;
+        }
         return candidate;
       };
       Candidate best;
@@ -324,6 +354,7 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       // off the truth (part B with its pocket walls half lost: the ICP from the true pose
       // stays there and scores 0.97, from 4 mm / 4 degrees off it ends at 0.75). Restart
       // from it turned about the table's normal through the cluster's centroid.
+      if (best.ok && best.score() < options.min_score) consider(polish(best));
       if (options.perturb_steps > 0 && best.ok && best.score() < options.min_score && out.table.found) {
         const Candidate found = best;
         const Eigen::Vector3d centroid = cluster.Centroid();
@@ -332,7 +363,7 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
             const double angle = sign * step * options.perturb_yaw_deg * kHalfTurn / 180;
             const Rigid3 turn = Rigid3::Translation(centroid) * Rigid3::AxisAngle(out.table.normal, angle) *
                                 Rigid3::Translation(-centroid);
-            consider(evaluate(found.model, turn * found.world_from_object, found.view));
+            consider(polish(evaluate(found.model, turn * found.world_from_object, found.view)));
           }
       }
       out.seconds["match"] += Since(t);
