@@ -213,52 +213,51 @@ Action RegisterLocate(CLI::App& app) {
 
 namespace {
 
-int RunSimulate(const Options& opt) {
-    const Options* o = &opt;
-    ExperimentOptions options;
-    options.experiment = o->simulate;
-    options.runs = o->runs;
-    options.assemblies = o->assemblies;
-    options.seed = o->seed;
-    options.Check();
-    PrepareOutputFolder(o->out, o->overwrite);
-    const ExperimentResult r = RunLocateExperiment(options);
-    Json records = Json::array();
-    for (const ExperimentRecord& rec : r.records)
-      records.push_back({{"model", rec.model},
-                         {"position", rec.position},
-                         {"run", rec.run},
-                         {"true_x_mm", rec.true_x_mm},
-                         {"true_y_mm", rec.true_y_mm},
-                         {"true_angle_deg", rec.true_angle_deg},
-                         {"recognised", rec.recognised},
-                         {"refined", rec.refined},
-                         {"rough_dx_mm", rec.rough_dx_mm},
-                         {"rough_dy_mm", rec.rough_dy_mm},
-                         {"rough_error_mm", rec.rough_error_mm},
-                         {"refined_error_mm", rec.refined_error_mm},
-                         {"refined_error_deg", rec.refined_error_deg},
-                         {"measured_angle_deg", std::isfinite(rec.measured_angle_deg) ? Json(rec.measured_angle_deg) : Json(nullptr)}});
-    Json spread = Json::object();
-    for (const auto& [name, value] : r.angle_spread_deg) spread[name] = std::isfinite(value) ? Json(value) : Json(nullptr);
-    const Json summary = {{"experiment", r.experiment},
-                          {"rough_max_error_mm", r.rough_max_error_mm},
-                          {"refined_max_error_mm", r.refined_max_error_mm},
-                          {"refined_max_error_deg", r.refined_max_error_deg},
-                          {"missed", r.missed},
-                          {"assemblies_succeeded", r.assemblies_succeeded},
-                          {"assemblies_total", r.assemblies_total},
-                          {"angle_spread_deg", spread},
-                          {"seconds", r.seconds}};
-    const std::filesystem::path out(o->out);
-    WriteJsonFile(out / "result.json", {{"format", "cadinspect.locate/1"}, {"summary", summary}, {"records", records}});
-    std::cout << std::fixed << std::setprecision(3) << "locate: experiment " << r.experiment << ", "
-              << r.records.size() << " objects located (" << r.missed << " missed); rough max " << r.rough_max_error_mm
-              << " mm; refined max " << r.refined_max_error_mm << " mm, " << r.refined_max_error_deg << " deg";
-    if (r.experiment == 3) std::cout << "; assemblies " << r.assemblies_succeeded << " of " << r.assemblies_total;
-    for (const auto& [name, value] : r.angle_spread_deg) std::cout << "; spread " << name << ": " << value << " deg";
-    std::cout << std::setprecision(1) << " (" << r.seconds << " s)\nwrote " << (out / "result.json").string() << "\n";
-    return 0;
+int RunSimulate(const Options& o) {
+  ExperimentOptions options;
+  options.experiment = o.simulate;
+  options.runs = o.runs;
+  options.assemblies = o.assemblies;
+  options.seed = o.seed;
+  options.Check();
+  PrepareOutputFolder(o.out, o.overwrite);
+  const ExperimentResult r = RunLocateExperiment(options);
+  Json records = Json::array();
+  for (const ExperimentRecord& rec : r.records)
+    records.push_back({{"model", rec.model},
+                       {"position", rec.position},
+                       {"run", rec.run},
+                       {"true_x_mm", rec.true_x_mm},
+                       {"true_y_mm", rec.true_y_mm},
+                       {"true_angle_deg", rec.true_angle_deg},
+                       {"recognised", rec.recognised},
+                       {"refined", rec.refined},
+                       {"rough_dx_mm", rec.rough_dx_mm},
+                       {"rough_dy_mm", rec.rough_dy_mm},
+                       {"rough_error_mm", rec.rough_error_mm},
+                       {"refined_error_mm", rec.refined_error_mm},
+                       {"refined_error_deg", rec.refined_error_deg},
+                       {"measured_angle_deg", std::isfinite(rec.measured_angle_deg) ? Json(rec.measured_angle_deg) : Json(nullptr)}});
+  Json spread = Json::object();
+  for (const auto& [name, value] : r.angle_spread_deg) spread[name] = std::isfinite(value) ? Json(value) : Json(nullptr);
+  const Json summary = {{"experiment", r.experiment},
+                        {"rough_max_error_mm", r.rough_max_error_mm},
+                        {"refined_max_error_mm", r.refined_max_error_mm},
+                        {"refined_max_error_deg", r.refined_max_error_deg},
+                        {"missed", r.missed},
+                        {"assemblies_succeeded", r.assemblies_succeeded},
+                        {"assemblies_total", r.assemblies_total},
+                        {"angle_spread_deg", spread},
+                        {"seconds", r.seconds}};
+  const std::filesystem::path out(o.out);
+  WriteJsonFile(out / "result.json", {{"format", "cadinspect.locate/1"}, {"summary", summary}, {"records", records}});
+  std::cout << std::fixed << std::setprecision(3) << "locate: experiment " << r.experiment << ", "
+            << r.records.size() << " objects located (" << r.missed << " missed); rough max " << r.rough_max_error_mm
+            << " mm; refined max " << r.refined_max_error_mm << " mm, " << r.refined_max_error_deg << " deg";
+  if (r.experiment == 3) std::cout << "; assemblies " << r.assemblies_succeeded << " of " << r.assemblies_total;
+  for (const auto& [name, value] : r.angle_spread_deg) std::cout << "; spread " << name << ": " << value << " deg";
+  std::cout << std::setprecision(1) << " (" << r.seconds << " s)\nwrote " << (out / "result.json").string() << "\n";
+  return 0;
 }
 
 }  // namespace
