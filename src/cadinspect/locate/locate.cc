@@ -1,7 +1,6 @@
 #include "cadinspect/locate/locate.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <numbers>
@@ -207,7 +206,6 @@ LocateResult PartLocator::Locate(const PointCloud& scene, const Eigen::Vector3d&
 }
 
 void PartLocator::LocateSixDof(const DetectedObject& rough, const EyeInHandCapture& capture, LocatedObject* o) const {
-  const auto began = std::chrono::steady_clock::now();
   o->six_dof = true;
   const std::size_t model = static_cast<std::size_t>(rough.model);
   const Raycaster& raycaster = *raycasters_[model];
@@ -283,7 +281,6 @@ void PartLocator::LocateSixDof(const DetectedObject& rough, const EyeInHandCaptu
     estimate = next;
     o->converged = o->last_correction_mm < options_.tolerance_mm && o->last_correction_deg < options_.tolerance_deg;
   }
-  o->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - began).count();
   if (failed) return;  // the rough pose is kept
   o->refined = true;  // the last estimate, converged or not (it is better than the rough one)
   o->world_from_object = estimate;

@@ -105,7 +105,6 @@ struct LocatedObject {
   Rigid3 world_from_object;      // refined when `refined`, else the rough pose
   int moves = 0;                 // eye-in-hand captures (6-DoF: the half-turn tries included)
   double last_correction_mm = 0, last_correction_deg = 0;
-  double seconds = 0;            // the eye-in-hand stage's time (captures and estimates)
 };
 
 struct LocateResult {

@@ -131,9 +131,9 @@ TEST(PartLocatorTest, SixDofRefinesFallenParts) {
       const double rough_deg = AngleDeg(o.rough.world_from_object, exact);
       const double mm = (o.world_from_object.translation() - exact.translation()).norm();
       const double deg = AngleDeg(o.world_from_object, exact);
-      std::printf("  %s side %d at (%.0f, %.0f, %.2f rad): rough %.2f mm %.2f deg -> %.3f mm %.3f deg, %.1f s (%s)\n",
+      std::printf("  %s side %d at (%.0f, %.0f, %.2f rad): rough %.2f mm %.2f deg -> %.3f mm %.3f deg (%s)\n",
                   o.rough.name.c_str(), placement.side, placement.x_mm, placement.y_mm, placement.angle_rad, rough_mm,
-                  rough_deg, mm, deg, o.seconds, o.message.c_str());
+                  rough_deg, mm, deg, o.message.c_str());
       ++fallen_objects;
       EXPECT_TRUE(o.six_dof) << o.message;
       EXPECT_TRUE(o.refined) << o.message;
