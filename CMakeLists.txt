@@ -56,6 +56,10 @@ foreach(component common features filters io kdtree search sample_consensus segm
   find_library(PCL_${component}_LIBRARY pcl_${component} REQUIRED)
   list(APPEND CADINSPECT_PCL_LIBS ${PCL_${component}_LIBRARY})
 endforeach()
+# FLANN's kd-tree is also built in our own code (localize/point_cloud.cc, without OpenMP);
+# FLANN's headers call LZ4 (libflann-dev brings liblz4-dev).
+find_library(LZ4_LIBRARY lz4 REQUIRED)
+list(APPEND CADINSPECT_PCL_LIBS ${LZ4_LIBRARY})
 set_target_properties(PCL::pcl PROPERTIES INTERFACE_INCLUDE_DIRECTORIES ${PCL_INCLUDE_DIR}
                       INTERFACE_LINK_LIBRARIES "${CADINSPECT_PCL_LIBS}")
 
