@@ -1,5 +1,7 @@
 #include "cadinspect/localize/detect_parts.h"
 
+#include <tbb/parallel_for.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -27,8 +29,9 @@ struct Candidate {
   double score() const { return std::min(scene, model_share); }
 };
 
-// The model's points the depth camera would see at this pose (the model alone, rendered),
-// less those within `above` of the table plane (the detection removed them from the scene).
+// The model's points the depth camera would see at this pose (the model rendered on the
+// table plane), less those within `above` of the table plane (the detection removed them
+// from the scene).
 PointCloud VisibleModelPoints(const Raycaster& model, const Rigid3& world_from_object, const Eigen::Vector3d& viewpoint,
                               const PlaneFit& table, double above, double voxel_mm, double edge_jump_mm) {
   const Eigen::Vector3d centre = world_from_object.translation();
@@ -42,18 +45,38 @@ PointCloud VisibleModelPoints(const Raycaster& model, const Rigid3& world_from_o
   render.part_id = false;
   const Camera camera = DatabaseCamera();
   const cv::Mat depth = Render(model, camera, cam_from_world * world_from_object, render).depth;
-  // As a depth camera loses the pixels at depth steps, so does this view of the model.
-  cv::Mat kept_depth = depth.clone();
+  // What the sensor sees around the model: the table plane (n_c . X + d_c = 0 in the
+  // camera's frame; along pixel ray (x', y', 1) its depth is -d_c / n_c . (x', y', 1)), 0
+  // where the ray misses it. Without it the model's outline, where the sensor loses the
+  // pixels against the table far behind, would be kept.
+  cv::Mat seen = depth.clone();
+  if (table.found) {
+    const Eigen::Vector3d n_cam = cam_from_world.Rotate(table.normal);
+    const double d_cam = table.normal.dot(viewpoint) + table.offset;
+    for (int y = 0; y < depth.rows; ++y)
+      for (int x = 0; x < depth.cols; ++x) {
+        const double along = n_cam.dot(Eigen::Vector3d((x - camera.cx()) / camera.fx(), (y - camera.cy()) / camera.fy(), 1.0));
+        const double z_table = along != 0 ? -d_cam / along : -1;
+        float& z = seen.at<float>(y, x);
+        if (z_table > 0 && (z <= 0 || z > z_table)) z = static_cast<float>(z_table);
+        else if (z <= 0) z = 0;
+      }
+  }
+  // As a depth camera loses the pixels at depth steps (and, over a table, next to pixels
+  // with no return), so does this view of the model.
+  cv::Mat kept_depth(depth.size(), CV_32F, cv::Scalar(0));
   for (int y = 0; y < depth.rows; ++y)
     for (int x = 0; x < depth.cols; ++x) {
       const float z = depth.at<float>(y, x);
-      if (z <= 0) continue;
+      if (z <= 0 || seen.at<float>(y, x) != z) continue;  // no model here, or the model under the table
+      bool lost = false;
       const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
-      for (int k = 0; k < 4; ++k) {
+      for (int k = 0; k < 4 && !lost; ++k) {
         if (nx[k] < 0 || ny[k] < 0 || nx[k] >= depth.cols || ny[k] >= depth.rows) continue;
-        const float zn = depth.at<float>(ny[k], nx[k]);
-        if (zn > 0 && std::abs(zn - z) > edge_jump_mm) kept_depth.at<float>(y, x) = 0;
+        const float zn = seen.at<float>(ny[k], nx[k]);
+        lost = zn > 0 ? std::abs(zn - z) > edge_jump_mm : table.found;
       }
+      if (!lost) kept_depth.at<float>(y, x) = z;
     }
   const PointCloud in_world = DepthToCloud(kept_depth, camera, cam_from_world.Inverse());
   PointCloud kept;
@@ -73,6 +96,7 @@ void DetectionOptions::Check() const {
   if (vfh_candidates < 1) throw InputError("<options>", "vfh_candidates", "expected >= 1");
   if (!(inlier_mm > 0)) throw InputError("<options>", "inlier_mm", "expected > 0");
   if (!(min_score > 0 && min_score <= 1)) throw InputError("<options>", "min_score", "expected 0 < min_score <= 1");
+  if (!(polish_below >= 0 && polish_below <= 1)) throw InputError("<options>", "polish_below", "expected 0..1");
   if (!(max_rms_mm > 0)) throw InputError("<options>", "max_rms_mm", "expected > 0");
   if (!(max_rms_noise > 0)) throw InputError("<options>", "max_rms_noise", "expected > 0");
   if (!(touching_scene_share > 0 && touching_scene_share <= 1))
@@ -222,6 +246,13 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
         }
         return candidate;
       };
+      // Independent pose trials run on all threads, each into its own slot; they are
+      // considered in their order, so the result does not depend on the thread count.
+      const auto each = [](std::size_t n, const auto& trial) {
+        std::vector<Candidate> results(n);
+        tbb::parallel_for(std::size_t{0}, n, [&](std::size_t i) { results[i] = trial(i); });
+        return results;
+      };
       Candidate best;
       const auto consider = [&](const Candidate& candidate) {
         if (!candidate.ok) return;
@@ -243,21 +274,23 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       const Eigen::Vector3d sight = (centroid - viewpoint).normalized();
       const Eigen::Vector3d up = std::abs(sight.z()) > 0.95 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
       const Rigid3 world_from_scene_cam = Rigid3::LookAt(viewpoint, centroid, up).Inverse();
-      for (std::size_t i = 0; i < k; ++i) {
+      std::vector<std::vector<Start>> of_view(k);
+      tbb::parallel_for(std::size_t{0}, k, [&](std::size_t i) {
         const int v = nearest[i].second;
         const ModelView& view = db.views[static_cast<std::size_t>(v)];
         SacIaOptions sac = options.sac_ia;
         sac.seed = options.sac_ia.seed + 7919 * static_cast<std::uint64_t>(v);
         const Registration initial = SacIa(view.cloud, view.fpfh, cluster, fpfh, sac);
-        if (initial.converged) starts.push_back({view.model, v, initial.target_from_source});
+        if (initial.converged) of_view[i].push_back({view.model, v, initial.target_from_source});
         const Eigen::Vector3d view_centroid = view.cloud.Centroid();
         for (int r = 0; r < options.roll_starts; ++r) {
           const Rigid3 roll = Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), 2 * kHalfTurn * r / options.roll_starts);
           Rigid3 world_from_object = world_from_scene_cam * roll * view.cam_from_model;
           world_from_object = Rigid3::Translation(centroid - world_from_object * view_centroid) * world_from_object;
-          starts.push_back({view.model, v, world_from_object});
+          of_view[i].push_back({view.model, v, world_from_object});
         }
-      }
+      });
+      for (const std::vector<Start>& some : of_view) starts.insert(starts.end(), some.begin(), some.end());
       // Beyond the paper: the object rests on the table, so also start from each model
       // lying on each face of its box (upright, upside down, on its four sides) at
       // yaw_starts turns about the table's normal, over the cluster's centroid.
@@ -303,7 +336,8 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       for (int i = 0; i < static_cast<int>(cluster.size()); i += stride) picked.push_back(i);
       const PointCloud sample = cluster.Subset(picked);
       const RegistrationTarget cluster_target(cluster);
-      for (Start& start : starts) {
+      tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) {
+        Start& start = starts[s];
         const DatabaseModel& model = db.models[static_cast<std::size_t>(start.model)];
         const Registration r = Icp(sample, surfaces[static_cast<std::size_t>(start.model)], start.world_from_object.Inverse(), quick);
         start.world_from_object = r.target_from_source.Inverse();
@@ -318,12 +352,13 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
         const Registration seen = MeasureFit(facing, cluster_target, Rigid3::Identity(), options.inlier_mm);
         start.scene = std::min(r.inlier_fraction, facing.empty() ? 0.0 : seen.inlier_fraction);
         start.rms = r.rms_mm;
-      }
+      });
       std::stable_sort(starts.begin(), starts.end(), [](const Start& a, const Start& b) {
         return a.scene != b.scene ? a.scene > b.scene : a.rms < b.rms;
       });
       // The best few distinct poses of each model go on (many starts end in one pose).
       std::map<int, std::vector<Rigid3>> taken;
+      std::vector<const Start*> chosen;
       for (const Start& start : starts) {
         std::vector<Rigid3>& kept = taken[start.model];
         if (static_cast<int>(kept.size()) >= options.max_full_evaluations) continue;
@@ -333,38 +368,52 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
                           Eigen::AngleAxisd(k.rotation().transpose() * start.world_from_object.rotation()).angle() < 0.09);
         if (same) continue;
         kept.push_back(start.world_from_object);
-        consider(evaluate(start.model, start.world_from_object, start.view));
+        chosen.push_back(&start);
       }
+      for (const Candidate& candidate : each(chosen.size(), [&](std::size_t i) {
+             return evaluate(chosen[i]->model, chosen[i]->world_from_object, chosen[i]->view);
+           }))
+        consider(candidate);
       // Nearly symmetric parts: the best pose turned half a turn about each of the
-      // object's axes (through the cluster's centroid) may fit better.
+      // object's axes (through the cluster's centroid) may fit better. `turned` holds the
+      // best pose and its half turns.
+      std::vector<Candidate> turned = {best};
       if (best.ok && options.try_half_turns) {
         const Candidate found = best;
         const Eigen::Vector3d centroid = cluster.Centroid();
-        for (int axis = 0; axis < 3; ++axis) {
-          const Eigen::Vector3d direction = found.world_from_object.rotation().col(axis);
-          const Rigid3 turn = Rigid3::Translation(centroid) * Rigid3::AxisAngle(direction, kHalfTurn) *
-                              Rigid3::Translation(-centroid);
-          // A short, wide ICP first: the turned pose can be centimetres off.
-          const Registration near = Icp(sample, surfaces[static_cast<std::size_t>(found.model)],
-                                        (turn * found.world_from_object).Inverse(), quick);
-          consider(evaluate(found.model, near.target_from_source.Inverse(), found.view));
-        }
+        for (const Candidate& candidate : each(3, [&](std::size_t axis) {
+               const Eigen::Vector3d direction = found.world_from_object.rotation().col(static_cast<int>(axis));
+               const Rigid3 turn = Rigid3::Translation(centroid) * Rigid3::AxisAngle(direction, kHalfTurn) *
+                                   Rigid3::Translation(-centroid);
+               // A short, wide ICP first: the turned pose can be centimetres off.
+               const Registration near = Icp(sample, surfaces[static_cast<std::size_t>(found.model)],
+                                             (turn * found.world_from_object).Inverse(), quick);
+               return evaluate(found.model, near.target_from_source.Inverse(), found.view);
+             }))
+          turned.push_back(candidate);
       }
-      // A best pose short of min_score may sit in a local minimum of the ICP a few degrees
-      // off the truth (part B with its pocket walls half lost: the ICP from the true pose
-      // stays there and scores 0.97, from 4 mm / 4 degrees off it ends at 0.75). Restart
-      // from it turned about the table's normal through the cluster's centroid.
-      if (best.ok && best.score() < options.min_score) consider(polish(best));
+      for (std::size_t i = 1; i < turned.size(); ++i) consider(turned[i]);
+      // A best pose short of polish_below may sit in a local minimum of the ICP a few
+      // millimetres or degrees off the truth (part B with its pocket walls half lost: the
+      // ICP from the true pose stays there, from 4 mm / 4 degrees off it ends at 0.75); so
+      // may its half turns (the forward ICP slides the turned walls along themselves: all
+      // the scene explained, half the model). Polish them all; if the best is still short
+      // of min_score, restart from it turned about the table's normal through the cluster's
+      // centroid.
+      if (best.ok && best.score() < options.polish_below)
+        for (const Candidate& candidate : each(turned.size(), [&](std::size_t i) { return polish(turned[i]); }))
+          consider(candidate);
       if (options.perturb_steps > 0 && best.ok && best.score() < options.min_score && out.table.found) {
         const Candidate found = best;
         const Eigen::Vector3d centroid = cluster.Centroid();
-        for (int step = 1; step <= options.perturb_steps; ++step)
-          for (const int sign : {-1, 1}) {
-            const double angle = sign * step * options.perturb_yaw_deg * kHalfTurn / 180;
-            const Rigid3 turn = Rigid3::Translation(centroid) * Rigid3::AxisAngle(out.table.normal, angle) *
-                                Rigid3::Translation(-centroid);
-            consider(polish(evaluate(found.model, turn * found.world_from_object, found.view)));
-          }
+        // Trial i: step i / 2 + 1, negative for even i.
+        for (const Candidate& candidate : each(2 * static_cast<std::size_t>(options.perturb_steps), [&](std::size_t i) {
+               const double angle = (i % 2 ? 1 : -1) * static_cast<double>(i / 2 + 1) * options.perturb_yaw_deg * kHalfTurn / 180;
+               const Rigid3 turn = Rigid3::Translation(centroid) * Rigid3::AxisAngle(out.table.normal, angle) *
+                                   Rigid3::Translation(-centroid);
+               return polish(evaluate(found.model, turn * found.world_from_object, found.view));
+             }))
+          consider(candidate);
       }
       out.seconds["match"] += Since(t);
       DetectedObject object;

@@ -54,7 +54,9 @@ struct DetectionOptions {
   int max_objects_per_cluster = 3;
   double absorb_share = 0.8;        // a cluster this much on an object found before is part of it
   bool try_half_turns = true;       // also try the best pose turned 180 degrees about each object axis
-  int reverse_icp_rounds = 3;       // a best pose below min_score: rounds of model-to-scene ICP (then the restarts)
+  double polish_below = 0.95;       // a best pose scoring below this (right ones score about 0.97-1): it and its
+                                    // half turns get reverse_icp_rounds
+  int reverse_icp_rounds = 3;       // rounds of model-to-scene ICP, each followed by the forward ICP
   int perturb_steps = 2;            // a best pose below min_score: restarts turned +-k * perturb_yaw_deg (k = 1..steps)
   double perturb_yaw_deg = 5;       // about the table's normal (0 steps: none)
   void Check() const;
