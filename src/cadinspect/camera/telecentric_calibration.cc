@@ -476,14 +476,10 @@ TelecentricCalibrationResult TelecentricClosedForm(
     const std::vector<std::vector<Eigen::Vector3d>>& board_points,
     const std::vector<std::vector<Eigen::Vector2d>>& image_points, int width, int height,
     const TelecentricCalibrationOptions& options) {
-  options.Check();
-  const std::vector<ViewAffine> affines =
-      CheckAndFitViews(board_points, image_points, width, height);
-  const Problem problem{board_points, image_points, width / 2.0 - 0.5, height / 2.0 - 0.5,
-                        options.square_pixels};
-  const CalibrationState state = ClosedFormState(affines, problem.cx, problem.cy, options);
-  TelecentricCalibrationResult result = MakeResult(problem, state, width, height, options);
-  result.initial_rms_px = result.rms_px;
+  TelecentricCalibrationOptions closed_form = options;
+  closed_form.max_iterations = 0;
+  TelecentricCalibrationResult result = CalibrateTelecentric(board_points, image_points, width, height, closed_form);
+  result.fx_std = result.fy_std = 0;
   result.message = "closed form, not refined";
   return result;
 }
