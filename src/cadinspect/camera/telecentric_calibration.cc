@@ -45,6 +45,34 @@ constexpr double kMinEllipseNoisePx = 1e-3;
 constexpr double kInitialDamping = 1e-3;
 constexpr double kMaxDamping = 1e12;
 
+enum class DampedStep { kMoved, kSmallStep, kNoDescent };
+
+// One Levenberg-Marquardt iteration on the normal equations (J^T J, J^T r): Marquardt's
+// scaling by the diagonal, floored (a parameter without first-order effect, such as a
+// frontal view's tilt or a circle's angle, has a zero there), the damping raised until a
+// step lowers the cost. small(step) ends it (converged); evaluate(step) returns the cost
+// after the step (infinity for an invalid one), keeping what accept() then commits.
+template <typename Matrix, typename Vector, typename Small, typename Evaluate, typename Accept>
+DampedStep TryDampedStep(const Matrix& normal, const Vector& gradient, double* cost, double* damping,
+                         const Small& small, const Evaluate& evaluate, const Accept& accept) {
+  const Vector diagonal = normal.diagonal().cwiseMax(1e-12 * normal.diagonal().maxCoeff());
+  while (true) {
+    Matrix damped = normal;
+    damped.diagonal() += *damping * diagonal;
+    const Vector step = -damped.ldlt().solve(gradient);
+    if (small(step)) return DampedStep::kSmallStep;
+    const double new_cost = evaluate(step);
+    if (new_cost < *cost) {
+      accept();
+      *cost = new_cost;
+      *damping = std::max(*damping / 10, 1e-12);
+      return DampedStep::kMoved;
+    }
+    *damping *= 10;
+    if (*damping > kMaxDamping) return DampedStep::kNoDescent;
+  }
+}
+
 std::string Indexed(const char* name, size_t index) {
   return std::string(name) + "[" + std::to_string(index) + "]";
 }
@@ -512,37 +540,29 @@ TelecentricCalibrationResult CalibrateTelecentric(
     }
     ++iterations;
     problem.Normal(state, &normal, &gradient);
-    // Marquardt's scaling by the diagonal, floored: a frontal view's out-of-plane
-    // rotations have no first-order effect (zero diagonal).
-    const Eigen::VectorXd diagonal =
-        normal.diagonal().cwiseMax(1e-12 * normal.diagonal().maxCoeff());
-    while (true) {
-      Eigen::MatrixXd damped = normal;
-      damped.diagonal() += damping * diagonal;
-      const Eigen::VectorXd step = -damped.ldlt().solve(gradient);
-      if (problem.RelativeStep(state, step) <= options.tolerance) {
+    const double before = cost;
+    switch (TryDampedStep(
+        normal, gradient, &cost, &damping,
+        [&](const Eigen::VectorXd& step) { return problem.RelativeStep(state, step) <= options.tolerance; },
+        [&](const Eigen::VectorXd& step) {
+          return problem.Apply(state, step, &moved) ? problem.Cost(moved, nullptr)
+                                                    : std::numeric_limits<double>::infinity();
+        },
+        [&] { state = std::move(moved); })) {
+      case DampedStep::kSmallStep:
         converged = true;
         message = "converged: step below tolerance";
         break;
-      }
-      double new_cost = std::numeric_limits<double>::infinity();
-      if (problem.Apply(state, step, &moved)) new_cost = problem.Cost(moved, nullptr);
-      if (new_cost < cost) {
-        if (cost - new_cost <= options.function_tolerance * cost) {
-          converged = true;
-          message = "converged: reprojection error change below function_tolerance";
-        }
-        state = std::move(moved);
-        cost = new_cost;
-        damping = std::max(damping / 10, 1e-12);
-        break;
-      }
-      damping *= 10;
-      if (damping > kMaxDamping) {
+      case DampedStep::kNoDescent:
         converged = true;
         message = "converged: no step lowers the reprojection error (a minimum within round-off)";
         break;
-      }
+      case DampedStep::kMoved:
+        if (before - cost <= options.function_tolerance * before) {
+          converged = true;
+          message = "converged: reprojection error change below function_tolerance";
+        }
+        break;
     }
   }
 
@@ -749,34 +769,19 @@ ConcentricFit FitConcentric(const std::vector<const EllipseFit*>& fits,
   while (fit.iterations < max_iterations && !done) {
     ++fit.iterations;
     ConcentricNormal(shape, tracks, &normal, &gradient);
-    const Eigen::VectorXd diagonal =
-        normal.diagonal().cwiseMax(1e-12 * normal.diagonal().maxCoeff());
-    while (true) {
-      Eigen::MatrixXd damped = normal;
-      damped.diagonal() += damping * diagonal;
-      const Eigen::VectorXd step = -damped.ldlt().solve(gradient);
-      const double size = *std::max_element(shape.majors.begin(), shape.majors.end());
-      if (step.head<2>().cwiseAbs().maxCoeff() <= 1e-12 * size &&
-          step.segment<2>(2).cwiseAbs().maxCoeff() <= 1e-12 &&
-          step.tail(shape.majors.size()).cwiseAbs().maxCoeff() <= 1e-12 * size) {
-        done = true;
-        break;
-      }
-      const double new_cost = ApplyConcentricStep(shape, step, &moved)
-                                  ? ConcentricCost(moved, tracks)
-                                  : std::numeric_limits<double>::infinity();
-      if (new_cost < cost) {
-        shape = moved;
-        cost = new_cost;
-        damping = std::max(damping / 10, 1e-12);
-        break;
-      }
-      damping *= 10;
-      if (damping > kMaxDamping) {
-        done = true;
-        break;
-      }
-    }
+    const double size = *std::max_element(shape.majors.begin(), shape.majors.end());
+    done = TryDampedStep(
+               normal, gradient, &cost, &damping,
+               [&](const Eigen::VectorXd& step) {
+                 return step.head<2>().cwiseAbs().maxCoeff() <= 1e-12 * size &&
+                        step.segment<2>(2).cwiseAbs().maxCoeff() <= 1e-12 &&
+                        step.tail(shape.majors.size()).cwiseAbs().maxCoeff() <= 1e-12 * size;
+               },
+               [&](const Eigen::VectorXd& step) {
+                 return ApplyConcentricStep(shape, step, &moved) ? ConcentricCost(moved, tracks)
+                                                                 : std::numeric_limits<double>::infinity();
+               },
+               [&] { shape = moved; }) != DampedStep::kMoved;
   }
   // Covariance sigma^2 (J^T J)^+ (pseudo-inverse: circles leave the angle free).
   ConcentricNormal(shape, tracks, &normal, &gradient);
@@ -906,36 +911,22 @@ EllipseFit RefineEllipse(const std::vector<Eigen::Vector2d>& points_px, const El
   double damping = kInitialDamping;
   Eigen::Matrix<double, 5, 5> normal;
   Eigen::Matrix<double, 5, 1> gradient;
+  EllipseParameters candidate;
   for (int iteration = 0; iteration < max_iterations; ++iteration) {
     EllipseNormal(ellipse, points_px, &normal, &gradient);
-    // Floored diagonal: a circle's angle has no effect on the distances.
-    const Eigen::Matrix<double, 5, 1> diagonal =
-        normal.diagonal().cwiseMax(1e-12 * normal.diagonal().maxCoeff());
-    bool moved = false, done = false;
-    while (!moved && !done) {
-      Eigen::Matrix<double, 5, 5> damped = normal;
-      damped.diagonal() += damping * diagonal;
-      const EllipseParameters step = -damped.ldlt().solve(gradient);
-      const double size = 0.5 * (ellipse(2) + ellipse(3));
-      if (step.head<4>().cwiseAbs().maxCoeff() <= 1e-12 * size && std::abs(step(4)) <= 1e-12) {
-        done = true;
-        break;
-      }
-      const EllipseParameters candidate = ellipse + step;
-      const double new_cost = candidate(2) > 0 && candidate(3) > 0
-                                  ? SampsonCost(candidate, points_px)
-                                  : std::numeric_limits<double>::infinity();
-      if (new_cost < cost) {
-        ellipse = candidate;
-        cost = new_cost;
-        damping = std::max(damping / 10, 1e-12);
-        moved = true;
-      } else {
-        damping *= 10;
-        done = damping > kMaxDamping;
-      }
-    }
-    if (done) break;
+    const double size = 0.5 * (ellipse(2) + ellipse(3));
+    const DampedStep outcome = TryDampedStep(
+        normal, gradient, &cost, &damping,
+        [&](const EllipseParameters& step) {
+          return step.head<4>().cwiseAbs().maxCoeff() <= 1e-12 * size && std::abs(step(4)) <= 1e-12;
+        },
+        [&](const EllipseParameters& step) {
+          candidate = ellipse + step;
+          return candidate(2) > 0 && candidate(3) > 0 ? SampsonCost(candidate, points_px)
+                                                      : std::numeric_limits<double>::infinity();
+        },
+        [&] { ellipse = candidate; });
+    if (outcome != DampedStep::kMoved) break;
   }
 
   EllipseFit fit;
