@@ -189,12 +189,7 @@ ModelDatabase BuildModelDatabase(const std::vector<NamedMesh>& models, const Mod
       ModelView view;
       view.model = static_cast<int>(m);
       view.cam_from_model = Rigid3::LookAt(eye, centre, up);
-      RenderOptions render;
-      render.shaded = false;
-      render.normal = false;
-      render.triangle_id = false;
-      render.part_id = false;
-      const cv::Mat depth = Render(raycaster, camera, view.cam_from_model, render).depth;
+      const cv::Mat depth = Render(raycaster, camera, view.cam_from_model, RenderOptions::DepthOnly()).depth;
       view.cloud = VoxelDownsample(DepthToCloud(depth, camera, view.cam_from_model.Inverse()), options.voxel_mm);
       if (static_cast<int>(view.cloud.size()) < options.min_view_points) return;
       EstimateNormals(&view.cloud, options.normal_radius_mm, eye.cast<float>());

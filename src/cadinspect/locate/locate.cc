@@ -74,12 +74,7 @@ Rigid3 SixDofCamera(const Eigen::AlignedBox3d& box, const Rigid3& world_from_obj
 // the outline to match). Negative when no such pixel is in the image.
 double GreyAroundOutline(const cv::Mat& image, const Camera& camera, const Raycaster& raycaster,
                          const Rigid3& cam_from_object, int inner_px, int outer_px) {
-  RenderOptions options;
-  options.part_id = false;
-  options.triangle_id = false;
-  options.normal = false;
-  options.shaded = false;
-  const RenderBuffers buffers = Render(raycaster, camera, cam_from_object, options);
+  const RenderBuffers buffers = Render(raycaster, camera, cam_from_object, RenderOptions::DepthOnly());
   const cv::Mat silhouette = buffers.depth > 0;
   const auto dilated = [&](int radius) {
     cv::Mat out;

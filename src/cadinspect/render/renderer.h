@@ -53,6 +53,13 @@ struct RenderOptions {
   bool ray_streams = false;
   RasterOptions raster;  // tiles and near plane of the rasteriser (method kRaster)
 
+  // Only the depth buffer (a depth camera's view, a silhouette): the other buffers off.
+  static RenderOptions DepthOnly() {
+    RenderOptions options;
+    options.part_id = options.triangle_id = options.normal = options.shaded = false;
+    return options;
+  }
+
   // InternalError naming the bad field.
   void Check() const;
 };

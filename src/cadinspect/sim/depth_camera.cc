@@ -35,12 +35,7 @@ SimDepthCamera::SimDepthCamera(const Assembly& true_scene, const Camera& camera,
 }
 
 cv::Mat SimDepthCamera::RenderExact(const Rigid3& cam_from_world) const {
-  RenderOptions render;
-  render.shaded = false;
-  render.normal = false;
-  render.triangle_id = false;
-  render.part_id = false;
-  return Render(*raycaster_, camera_, cam_from_world, render).depth;
+  return Render(*raycaster_, camera_, cam_from_world, RenderOptions::DepthOnly()).depth;
 }
 
 cv::Mat SimDepthCamera::Capture(const Rigid3& cam_from_world, std::uint64_t shot) const {
