@@ -1,5 +1,6 @@
 #include "cadinspect/localize/detect_parts.h"
 
+#include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -26,6 +27,7 @@ struct Candidate {
   int model = -1, view = -1;
   Rigid3 world_from_object;
   double rms = 0, scene = 0, model_share = 0;
+  PointCloud visible;  // the model's points the depth camera would see at the pose (model_share's)
   double score() const { return std::min(scene, model_share); }
 };
 
@@ -38,28 +40,26 @@ PointCloud VisibleModelPoints(const Raycaster& model, const Rigid3& world_from_o
   const Eigen::Vector3d dir = (centre - viewpoint).normalized();
   const Eigen::Vector3d up = std::abs(dir.z()) > 0.95 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
   const Rigid3 cam_from_world = Rigid3::LookAt(viewpoint, centre, up);
-  RenderOptions render;
-  render.shaded = false;
-  render.normal = false;
-  render.triangle_id = false;
-  render.part_id = false;
   const Camera camera = DatabaseCamera();
-  const cv::Mat depth = Render(model, camera, cam_from_world * world_from_object, render).depth;
+  const cv::Mat depth = Render(model, camera, cam_from_world * world_from_object, RenderOptions::DepthOnly()).depth;
   // What the sensor sees around the model: the table plane (n_c . X + d_c = 0 in the
   // camera's frame; along pixel ray (x', y', 1) its depth is -d_c / n_c . (x', y', 1)), 0
   // where the ray misses it. Without it the model's outline, where the sensor loses the
   // pixels against the table far behind, would be kept.
+  // Only the model's pixels and their neighbours are read: the table is filled in over
+  // the model's bounding box grown by one pixel.
   cv::Mat seen = depth.clone();
-  if (table.found) {
+  const cv::Rect box = cv::boundingRect(depth > 0);
+  if (table.found && !box.empty()) {
+    const cv::Rect grown = (box + cv::Size(2, 2) - cv::Point(1, 1)) & cv::Rect(0, 0, depth.cols, depth.rows);
     const Eigen::Vector3d n_cam = cam_from_world.Rotate(table.normal);
     const double d_cam = table.normal.dot(viewpoint) + table.offset;
-    for (int y = 0; y < depth.rows; ++y)
-      for (int x = 0; x < depth.cols; ++x) {
+    for (int y = grown.y; y < grown.y + grown.height; ++y)
+      for (int x = grown.x; x < grown.x + grown.width; ++x) {
         const double along = n_cam.dot(Eigen::Vector3d((x - camera.cx()) / camera.fx(), (y - camera.cy()) / camera.fy(), 1.0));
         const double z_table = along != 0 ? -d_cam / along : -1;
         float& z = seen.at<float>(y, x);
         if (z_table > 0 && (z <= 0 || z > z_table)) z = static_cast<float>(z_table);
-        else if (z <= 0) z = 0;
       }
   }
   // As a depth camera loses the pixels at depth steps (and, over a table, next to pixels
@@ -198,31 +198,29 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
         nearest.insert(nearest.end(), of_model.begin(), of_model.begin() + static_cast<long>(take));
       }
       const std::size_t k = nearest.size();
-      // ICP of the cluster onto the model's dense surface from a start, and both scores.
-      // Both scores of a model at a pose (the model's points the depth camera would see
-      // there returned in `visible`).
-      const auto score = [&](int model_index, const Rigid3& world_from_object, int view_index, PointCloud* visible) {
+      // Both scores of a model at a pose.
+      const auto score = [&](int model_index, const Rigid3& world_from_object, int view_index) {
         const RegistrationTarget& surface = surfaces[static_cast<std::size_t>(model_index)];
         Candidate candidate;
         candidate.model = model_index;
         candidate.view = view_index;
         candidate.world_from_object = world_from_object;
         const Registration scene_fit = MeasureFit(cluster, surface, world_from_object.Inverse(), options.inlier_mm);
-        *visible = VisibleModelPoints(*model_raycasters[static_cast<std::size_t>(model_index)], world_from_object, viewpoint,
-                                      out.table, options.above_plane_mm, db.options.voxel_mm, options.sensor_edge_jump_mm);
-        const Registration model_fit = MeasureFit(*visible, all_objects, Rigid3::Identity(), options.inlier_mm);
+        candidate.visible = VisibleModelPoints(*model_raycasters[static_cast<std::size_t>(model_index)], world_from_object,
+                                               viewpoint, out.table, options.above_plane_mm, db.options.voxel_mm,
+                                               options.sensor_edge_jump_mm);
+        const Registration model_fit = MeasureFit(candidate.visible, all_objects, Rigid3::Identity(), options.inlier_mm);
         candidate.ok = std::isfinite(scene_fit.rms_mm);
         candidate.rms = scene_fit.rms_mm;
         candidate.scene = scene_fit.inlier_fraction;
-        candidate.model_share = visible->empty() ? 0 : model_fit.inlier_fraction;
+        candidate.model_share = candidate.visible.empty() ? 0 : model_fit.inlier_fraction;
         return candidate;
       };
       // ICP of the cluster onto the model's dense surface from a start, and both scores.
       const auto evaluate = [&](int model_index, const Rigid3& start_world_from_object, int view_index) {
         const Registration refined = Icp(cluster, surfaces[static_cast<std::size_t>(model_index)],
                                          start_world_from_object.Inverse(), options.icp);
-        PointCloud visible;
-        return score(model_index, refined.target_from_source.Inverse(), view_index, &visible);
+        return score(model_index, refined.target_from_source.Inverse(), view_index);
       };
       // Beyond the paper: a pose that explains the cluster but not the model (a part whose
       // walls the sensor half lost fits its cluster as well a few millimetres off) gets
@@ -234,15 +232,13 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
         const RegistrationTarget& surface = surfaces[static_cast<std::size_t>(start.model)];
         IcpOptions reverse = options.icp;
         reverse.point_to_plane = false;  // the scene's points carry no normals here
-        Rigid3 pose = start.world_from_object;
-        PointCloud visible;
-        score(start.model, pose, start.view, &visible);
-        for (int round = 0; round < options.reverse_icp_rounds && visible.size() >= 3; ++round) {
-          const Registration back = Icp(visible, all_objects, Rigid3::Identity(), reverse);
-          const Registration forward = Icp(cluster, surface, (back.target_from_source * pose).Inverse(), options.icp);
-          pose = forward.target_from_source.Inverse();
-          const Candidate next = score(start.model, pose, start.view, &visible);
-          if (next.ok && next.score() > candidate.score() + 1e-9) candidate = next;
+        Candidate at = start;  // the pose of this round and its visible points
+        for (int round = 0; round < options.reverse_icp_rounds && at.visible.size() >= 3; ++round) {
+          const Registration back = Icp(at.visible, all_objects, Rigid3::Identity(), reverse);
+          const Registration forward =
+              Icp(cluster, surface, (back.target_from_source * at.world_from_object).Inverse(), options.icp);
+          at = score(start.model, forward.target_from_source.Inverse(), start.view);
+          if (at.ok && at.score() > candidate.score() + 1e-9) candidate = at;
         }
         return candidate;
       };
