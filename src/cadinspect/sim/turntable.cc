@@ -1,0 +1,324 @@
+#include "cadinspect/sim/turntable.h"
+
+#include <tbb/parallel_for.h>
+
+#include <Eigen/Geometry>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <vector>
+
+#include "cadinspect/geometry/primitives.h"
+#include "cadinspect/render/renderer.h"
+#include "cadinspect/sim/random.h"
+#include "cadinspect/util/check.h"
+#include "cadinspect/util/error.h"
+
+namespace cadinspect {
+namespace {
+
+constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr double kOnFaceMm = 0.05;  // a point this close to a defect's face plane is on it
+
+void RequireFinitePositive(double value, const char* field) {
+  if (!(std::isfinite(value) && value > 0)) {
+    throw InputError("<options>", field, "a finite number > 0");
+  }
+}
+
+}  // namespace
+
+Mesh MakeTurntablePart() {
+  // The L profile in the part's (x, z) plane, counter-clockwise seen from -y, extruded
+  // 18 mm along y: the prism's (x, y, z) becomes the part's (x, 9 - z, y).
+  const std::vector<Eigen::Vector2d> profile = {
+      {-15.0, 0.0}, {15.0, 0.0}, {15.0, 8.0}, {-1.0, 8.0}, {-1.0, 14.0}, {-15.0, 14.0}};
+  const Mesh prism = MakePrism(profile, 18.0);
+  Eigen::Matrix3d part_from_prism;
+  part_from_prism << 1, 0, 0,  //
+      0, 0, -1,                //
+      0, 1, 0;
+  return prism.Transformed(Rigid3(part_from_prism, Eigen::Vector3d(0.0, 9.0, 0.0)));
+}
+
+std::string ToString(TurntableDefect::Kind kind) {
+  return kind == TurntableDefect::Kind::kScratch ? "scratch" : "dent";
+}
+
+namespace {
+
+// A point of the defect's face in the defect's frame: along the scratch (t, from its
+// start) and across it (s, towards n x direction), or for a dent s = distance from
+// the centre.
+struct FacePoint {
+  bool on_face = false;
+  double along = 0;
+  double across = 0;
+  Eigen::Vector3d across_axis = Eigen::Vector3d::Zero();  // unit, in the face plane
+};
+
+FacePoint ToFace(const TurntableDefect& defect, const Eigen::Vector3d& point_in_part) {
+  FacePoint face;
+  const Eigen::Vector3d n = defect.face_normal.normalized();
+  const Eigen::Vector3d offset = point_in_part - defect.start;
+  face.on_face = std::abs(offset.dot(n)) <= kOnFaceMm;
+  const Eigen::Vector3d in_plane = offset - offset.dot(n) * n;
+  if (defect.kind == TurntableDefect::Kind::kDent) {
+    face.across = in_plane.norm();
+    if (face.across > 1e-12) face.across_axis = in_plane / face.across;
+    return face;
+  }
+  const Eigen::Vector3d along_axis = (defect.end - defect.start).normalized();
+  face.across_axis = n.cross(along_axis);
+  face.along = in_plane.dot(along_axis);
+  face.across = in_plane.dot(face.across_axis);
+  return face;
+}
+
+}  // namespace
+
+double TurntableDefect::Distance(const Eigen::Vector3d& point_in_part) const {
+  const FacePoint face = ToFace(*this, point_in_part);
+  if (!face.on_face) return std::numeric_limits<double>::infinity();
+  const double radius = 0.5 * width_mm;
+  if (kind == Kind::kDent) return std::max(0.0, face.across - radius);
+  const double length = (end - start).norm();
+  const double beyond = std::max({0.0, -face.along, face.along - length});
+  return std::hypot(beyond, std::max(0.0, std::abs(face.across) - radius));
+}
+
+bool TurntableDefect::PerturbNormal(const Eigen::Vector3d& point_in_part,
+                                    Eigen::Vector3d* normal) const {
+  if (Distance(point_in_part) > 0) return false;
+  const FacePoint face = ToFace(*this, point_in_part);
+  if (face.across == 0) return false;  // the groove's bottom line, the dent's centre
+  double tilt_deg = slope_deg;
+  if (kind == Kind::kDent) {
+    tilt_deg = min_slope_deg + (slope_deg - min_slope_deg) * std::min(1.0, face.across / (0.5 * width_mm));
+  }
+  // The wall leans towards the centre line (scratch) or the centre (dent).
+  const Eigen::Vector3d to_centre = face.across > 0 ? -face.across_axis : face.across_axis;
+  const double tilt = tilt_deg * kDegToRad;
+  *normal = (std::cos(tilt) * face_normal.normalized() + std::sin(tilt) * to_centre).normalized();
+  return true;
+}
+
+double TurntableDefect::AreaMm2() const {
+  const double radius = 0.5 * width_mm;
+  if (kind == Kind::kDent) return std::numbers::pi * radius * radius;
+  return width_mm * (end - start).norm();
+}
+
+std::vector<TurntableDefect> TurntableSampleDefects(const std::string& part_name) {
+  using Kind = TurntableDefect::Kind;
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
+  if (part_name == "scratches") {
+    TurntableDefect deep{Kind::kScratch, "deep_scratch", up, {2.0, -6.0, 8.0}, {12.0, 4.0, 8.0},
+                         0.5, 18.0};
+    TurntableDefect fine{Kind::kScratch, "fine_scratch", up, {-13.0, -5.0, 14.0},
+                         {-4.0, 6.0, 14.0}, 0.25, 6.0};
+    return {deep, fine};
+  }
+  if (part_name == "dent") {
+    return {TurntableDefect{Kind::kDent, "dent", up, {8.0, 2.0, 8.0}, {8.0, 2.0, 8.0}, 2.4, 20.0,
+                            5.0}};
+  }
+  if (part_name == "clean") return {};
+  throw InputError("<options>", "part", "one of scratches, dent, clean (got '" + part_name + "')");
+}
+
+ShadingOptions TurntableStationOptions::DefaultLighting() {
+  ShadingOptions shading;
+  shading.ambient = 0.08;
+  shading.ring_light = 0.6;
+  const double tilt = 15.0 * kDegToRad;
+  // Directions the light travels; the camera sits on the -y side of the table.
+  shading.directional = {DirectionalLight{Eigen::Vector3d(0, 0, -1), 0.5},
+                         DirectionalLight{Eigen::Vector3d(0, -std::sin(tilt), -std::cos(tilt)), 0.4}};
+  return shading;
+}
+
+void TurntableStationOptions::Check() const {
+  if (width < 16 || height < 16) throw InputError("<options>", "width", "an image of at least 16 x 16");
+  RequireFinitePositive(px_per_mm, "px_per_mm");
+  if (!(tilt_deg >= 0 && tilt_deg < 80)) throw InputError("<options>", "tilt_deg", "0 <= tilt < 80");
+  RequireFinitePositive(standoff_mm, "standoff_mm");
+  if (!std::isfinite(aim_height_mm)) throw InputError("<options>", "aim_height_mm", "a finite number");
+  RequireFinitePositive(angle_step_deg, "angle_step_deg");
+  if (angle_step_deg > 90) throw InputError("<options>", "angle_step_deg", "at most 90 degrees");
+  if (!(albedo_variation >= 0 && albedo_variation < 1)) {
+    throw InputError("<options>", "albedo_variation", "0 <= variation < 1");
+  }
+  if (!(table_albedo >= 0 && table_albedo <= 1)) throw InputError("<options>", "table_albedo", "0..1");
+  if (!(noise_sigma >= 0 && std::isfinite(noise_sigma))) {
+    throw InputError("<options>", "noise_sigma", "a finite number >= 0");
+  }
+  lighting.Check();
+}
+
+std::vector<Eigen::Vector3d> TurntableBoard::InnerCorners() const {
+  std::vector<Eigen::Vector3d> corners;
+  for (int j = 0; j + 1 < squares_y; ++j) {
+    for (int i = 0; i + 1 < squares_x; ++i) corners.emplace_back(i * square_mm, j * square_mm, 0.0);
+  }
+  return corners;
+}
+
+Rigid3 TurntableBoard::TableFromBoard() const {
+  // The board's centre at offset_mm; its origin is the first inner corner.
+  const Rigid3 yaw = Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), yaw_deg * kDegToRad);
+  const Eigen::Vector3d half(0.5 * (squares_x - 2) * square_mm, 0.5 * (squares_y - 2) * square_mm, 0);
+  return Rigid3::Translation(Eigen::Vector3d(offset_mm.x(), offset_mm.y(), 0)) * yaw *
+         Rigid3::Translation(-half);
+}
+
+TurntableStation::TurntableStation(std::shared_ptr<const Mesh> part, const Rigid3& table_from_part,
+                                   std::vector<TurntableDefect> defects,
+                                   const TurntableStationOptions& options)
+    : part_(std::move(part)),
+      table_from_part_(table_from_part),
+      defects_(std::move(defects)),
+      options_(options) {
+  CADINSPECT_CHECK(part_ != nullptr);
+  options_.Check();
+  const double cx = 0.5 * (options_.width - 1), cy = 0.5 * (options_.height - 1);
+  camera_ = Camera::Telecentric(options_.width, options_.height, options_.px_per_mm,
+                                options_.px_per_mm, cx, cy);
+  const double tilt = options_.tilt_deg * kDegToRad;
+  const Eigen::Vector3d target(0, 0, options_.aim_height_mm);
+  const Eigen::Vector3d eye =
+      target + options_.standoff_mm * Eigen::Vector3d(0, -std::sin(tilt), std::cos(tilt));
+  cam_from_table_ = Rigid3::LookAt(eye, target, Eigen::Vector3d::UnitZ());
+  Assembly scene;
+  Part p;
+  p.name = "part";
+  p.mesh = part_;
+  p.material = options_.part_material;
+  scene.parts.push_back(p);
+  raycaster_ = std::make_unique<Raycaster>(scene);
+  // A few smooth waves of colour over the part (wavelengths 6..20 mm).
+  Random random = Random::Stream(options_.seed, 0xC010);
+  for (int i = 0; i < 4; ++i) {
+    Eigen::Vector3d direction(random.Normal(), random.Normal(), random.Normal());
+    direction.normalize();
+    const double wavelength = random.Uniform(6.0, 20.0);
+    const Eigen::Vector3d k = direction * (2 * std::numbers::pi / wavelength);
+    colour_waves_.emplace_back(k.x(), k.y(), k.z(), random.Uniform(0, 2 * std::numbers::pi));
+  }
+}
+
+int TurntableStation::frame_count() const {
+  return std::max(1, static_cast<int>(std::lround(360.0 / options_.angle_step_deg)));
+}
+
+Rigid3 TurntableStation::TableRotation(double angle_deg) {
+  return Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), angle_deg * kDegToRad);
+}
+
+double TurntableStation::Albedo(const Eigen::Vector3d& point_in_part) const {
+  double wave = 0;
+  for (const Eigen::Vector4d& w : colour_waves_) {
+    wave += std::sin(w.head<3>().dot(point_in_part) + w[3]);
+  }
+  wave /= static_cast<double>(colour_waves_.size());
+  return options_.part_material.albedo * (1.0 + options_.albedo_variation * wave);
+}
+
+namespace {
+
+// 8-bit grey of a value 0..1 with the sensor's noise.
+std::uint8_t ToGrey(double value, double noise_sigma, Random* random) {
+  const double grey = 255.0 * value + (noise_sigma > 0 ? noise_sigma * random->Normal() : 0.0);
+  return static_cast<std::uint8_t>(std::clamp(std::lround(grey), 0l, 255l));
+}
+
+}  // namespace
+
+cv::Mat TurntableStation::Image(int frame) const {
+  const Rigid3 cam_from_part = cam_from_table_ * TableRotation(AngleDeg(frame)) * table_from_part_;
+  const Rigid3 part_from_cam = cam_from_part.Inverse();
+  RenderOptions render;
+  render.triangle_id = false;
+  render.shaded = false;
+  const RenderBuffers buffers = Render(*raycaster_, camera_, cam_from_part, render);
+  // Lights are fixed in the table frame; the eye looks along +z (telecentric).
+  const Shader shader(options_.lighting, cam_from_table_);
+  const Eigen::Vector3f to_eye(0, 0, -1);
+  const Eigen::Vector3f table_normal =
+      (cam_from_table_.rotation() * Eigen::Vector3d::UnitZ()).cast<float>();
+  Shader::SurfaceMaterial table_material{static_cast<float>(options_.table_albedo), 0.0f, 1.0f};
+  const double table_grey = shader.Shade(table_material, table_normal, to_eye, nullptr);
+  const Eigen::Matrix3d part_from_cam_rotation = part_from_cam.rotation();
+  cv::Mat image(options_.height, options_.width, CV_8U);
+  tbb::parallel_for(0, options_.height, [&](int v) {
+    Random random = Random::Stream(options_.seed, static_cast<std::uint64_t>(frame) * 100003u + v);
+    for (int u = 0; u < options_.width; ++u) {
+      double value = table_grey;
+      if (buffers.part_id.at<int>(v, u) >= 0) {
+        const Ray3 ray = camera_.Unproject(Eigen::Vector2d(u, v));
+        const double depth = buffers.depth.at<float>(v, u);
+        const Eigen::Vector3d point_in_cam =
+            ray.origin + ray.direction * ((depth - ray.origin.z()) / ray.direction.z());
+        const Eigen::Vector3d point_in_part = part_from_cam * point_in_cam;
+        const cv::Vec3f& n = buffers.normal.at<cv::Vec3f>(v, u);
+        Eigen::Vector3d normal_in_part = part_from_cam_rotation * Eigen::Vector3d(n[0], n[1], n[2]);
+        for (const TurntableDefect& defect : defects_) {
+          if (defect.PerturbNormal(point_in_part, &normal_in_part)) break;
+        }
+        Shader::SurfaceMaterial material = Shader::ToSurfaceMaterial(options_.part_material);
+        material.albedo = static_cast<float>(Albedo(point_in_part));
+        const Eigen::Vector3f normal_in_cam =
+            (cam_from_part.rotation() * normal_in_part).normalized().cast<float>();
+        value = shader.Shade(material, normal_in_cam, to_eye, nullptr);
+      }
+      image.at<std::uint8_t>(v, u) = ToGrey(value, options_.noise_sigma, &random);
+    }
+  });
+  return image;
+}
+
+cv::Mat TurntableStation::BoardImage(const TurntableBoard& board, double angle_deg) const {
+  const Rigid3 board_from_cam =
+      (cam_from_table_ * TableRotation(angle_deg) * board.TableFromBoard()).Inverse();
+  const Shader shader(options_.lighting, cam_from_table_);
+  const Eigen::Vector3f to_eye(0, 0, -1);
+  const Eigen::Vector3f normal =
+      (cam_from_table_.rotation() * Eigen::Vector3d::UnitZ()).cast<float>();
+  const auto shade = [&](double albedo) {
+    return shader.Shade(Shader::SurfaceMaterial{static_cast<float>(albedo), 0.0f, 1.0f}, normal,
+                        to_eye, nullptr);
+  };
+  const double white = shade(0.8), black = shade(0.06), table = shade(options_.table_albedo);
+  // Squares span [-1, squares - 1] * square in board coordinates (origin: first inner corner).
+  const double s = board.square_mm;
+  constexpr int kSamples = 4;  // 4 x 4 samples per pixel
+  cv::Mat image(options_.height, options_.width, CV_8U);
+  tbb::parallel_for(0, options_.height, [&](int v) {
+    Random random = Random::Stream(options_.seed ^ 0xB0A4D, static_cast<std::uint64_t>(
+                                                                std::lround(angle_deg * 1000)) * 100003u + v);
+    for (int u = 0; u < options_.width; ++u) {
+      double sum = 0;
+      for (int sy = 0; sy < kSamples; ++sy) {
+        for (int sx = 0; sx < kSamples; ++sx) {
+          const Eigen::Vector2d pixel(u - 0.5 + (sx + 0.5) / kSamples, v - 0.5 + (sy + 0.5) / kSamples);
+          const Ray3 ray = camera_.Unproject(pixel);
+          const Eigen::Vector3d origin = board_from_cam * ray.origin;
+          const Eigen::Vector3d direction = board_from_cam.rotation() * ray.direction;
+          const Eigen::Vector3d p = origin - direction * (origin.z() / direction.z());
+          const double i = std::floor(p.x() / s) + 1, j = std::floor(p.y() / s) + 1;
+          if (i < 0 || j < 0 || i >= board.squares_x || j >= board.squares_y) {
+            sum += table;
+          } else {
+            sum += (static_cast<long>(i + j) % 2 == 0) ? black : white;
+          }
+        }
+      }
+      image.at<std::uint8_t>(v, u) = ToGrey(sum / (kSamples * kSamples), options_.noise_sigma, &random);
+    }
+  });
+  return image;
+}
+
+}  // namespace cadinspect

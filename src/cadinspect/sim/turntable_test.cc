@@ -1,0 +1,171 @@
+// The simulated turntable: the sample part, the defects' geometry, the rendered frames
+// and the calibration board's images.
+#include <gtest/gtest.h>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+#include <numbers>
+
+#include "cadinspect/sim/turntable.h"
+#include "cadinspect/util/error.h"
+
+namespace cadinspect {
+namespace {
+
+constexpr double kDeg = std::numbers::pi / 180.0;
+
+TEST(TurntablePartTest, LProfileBlockOnItsBottom) {
+  const Mesh part = MakeTurntablePart();
+  const Eigen::AlignedBox3d& box = part.bounding_box();
+  EXPECT_NEAR((box.min() - Eigen::Vector3d(-15, -9, 0)).norm(), 0, 1e-6);
+  EXPECT_NEAR((box.max() - Eigen::Vector3d(15, 9, 14)).norm(), 0, 1e-6);
+  // Surface area: two L faces (30*8 + 14*6 each) and the 18 mm wide strips around the
+  // profile (perimeter 30 + 8 + 16 + 6 + 14 + 14 = 88 mm).
+  EXPECT_NEAR(part.area(), 2 * (240 + 84) + 18 * 88, 1e-3);
+  EXPECT_EQ(part.CountBoundaryEdges(), 0u);
+  EXPECT_NEAR(part.SignedVolume(), 4320 + 1512, 1e-3);  // outward: positive
+}
+
+TEST(TurntableDefectTest, ScratchDistanceAndTilt) {
+  TurntableDefect scratch{TurntableDefect::Kind::kScratch, "s", Eigen::Vector3d::UnitZ(),
+                          {0, 0, 8}, {10, 0, 8}, 0.5, 12.0};
+  EXPECT_DOUBLE_EQ(scratch.Distance({5, 0.1, 8}), 0.0);
+  EXPECT_NEAR(scratch.Distance({5, 1.0, 8}), 0.75, 1e-12);
+  EXPECT_NEAR(scratch.Distance({13, 4, 8}), std::hypot(3.0, 4.0 - 0.25), 1e-12);  // square end
+  EXPECT_TRUE(std::isinf(scratch.Distance({5, 0, 9})));          // not on its face
+  Eigen::Vector3d n;
+  ASSERT_TRUE(scratch.PerturbNormal({5, 0.2, 8}, &n));
+  EXPECT_NEAR(std::acos(n.z()), 12 * kDeg, 1e-12);
+  EXPECT_NEAR(n.y(), -std::sin(12 * kDeg), 1e-12);  // towards the centre line (-y)
+  EXPECT_FALSE(scratch.PerturbNormal({5, 0.3, 8}, &n));
+  EXPECT_NEAR(scratch.AreaMm2(), 0.5 * 10, 1e-12);
+}
+
+TEST(TurntableDefectTest, DentTiltGrowsToTheRim) {
+  TurntableDefect dent{TurntableDefect::Kind::kDent, "d", Eigen::Vector3d::UnitZ(),
+                       {0, 0, 8}, {0, 0, 8}, 2.0, 20.0, 5.0};
+  Eigen::Vector3d n;
+  ASSERT_TRUE(dent.PerturbNormal({0.5, 0, 8}, &n));
+  EXPECT_NEAR(std::acos(n.z()), 12.5 * kDeg, 1e-12);  // 5 + 15 * 0.5
+  EXPECT_LT(n.x(), 0);
+  EXPECT_FALSE(dent.PerturbNormal({1.01, 0, 8}, &n));
+  EXPECT_NEAR(dent.Distance({0, 3, 8}), 2.0, 1e-12);
+}
+
+TEST(TurntableDefectTest, SampleParts) {
+  EXPECT_EQ(TurntableSampleDefects("scratches").size(), 2u);
+  EXPECT_EQ(TurntableSampleDefects("dent").size(), 1u);
+  EXPECT_TRUE(TurntableSampleDefects("clean").empty());
+  EXPECT_THROW(TurntableSampleDefects("bent"), InputError);
+}
+
+TurntableStationOptions Quiet() {
+  TurntableStationOptions options;
+  options.noise_sigma = 0;
+  options.angle_step_deg = 5;
+  return options;
+}
+
+TEST(TurntableStationTest, PartBrighterThanTableAndDeterministic) {
+  auto part = std::make_shared<const Mesh>(MakeTurntablePart());
+  TurntableStationOptions options = Quiet();
+  options.noise_sigma = 1.5;
+  const TurntableStation station(part, Rigid3::Identity(), {}, options);
+  EXPECT_EQ(station.frame_count(), 72);
+  const cv::Mat a = station.Image(3), b = station.Image(3);
+  ASSERT_EQ(a.type(), CV_8U);
+  EXPECT_EQ(cv::norm(a, b, cv::NORM_INF), 0.0);
+  // The base top's centre and a table point far from the part.
+  const Rigid3 cam_from_part = station.cam_from_table() * TurntableStation::TableRotation(15);
+  Eigen::Vector2d top, table;
+  ASSERT_TRUE(station.camera().Project(cam_from_part * Eigen::Vector3d(7, 0, 8), &top));
+  ASSERT_TRUE(station.camera().Project(station.cam_from_table() * Eigen::Vector3d(0, 20, 0), &table));
+  const double top_grey = a.at<std::uint8_t>(std::lround(top.y()), std::lround(top.x()));
+  const double table_grey = a.at<std::uint8_t>(std::lround(table.y()), std::lround(table.x()));
+  EXPECT_GT(top_grey, table_grey + 50) << top_grey << " vs " << table_grey;
+}
+
+// A defect changes only the pixels it covers; a scratch glints at some table angles and
+// hardly shows at others.
+TEST(TurntableStationTest, DefectsChangeOnlyTheirPixelsAndOnlyAtSomeAngles) {
+  auto part = std::make_shared<const Mesh>(MakeTurntablePart());
+  std::vector<TurntableDefect> defects = TurntableSampleDefects("scratches");
+  defects.push_back(TurntableSampleDefects("dent")[0]);
+  const TurntableStation clean(part, Rigid3::Identity(), {}, Quiet());
+  std::vector<cv::Mat> clean_images;
+  for (int frame = 0; frame < clean.frame_count(); ++frame) clean_images.push_back(clean.Image(frame));
+  for (const TurntableDefect& defect : defects) {
+    const TurntableStation scratched(part, Rigid3::Identity(), {defect}, Quiet());
+    double strongest = 0, weakest = 1e9;
+    for (int frame = 0; frame < clean.frame_count(); ++frame) {
+      cv::Mat difference;
+      cv::absdiff(clean_images[frame], scratched.Image(frame), difference);
+      // Pixels farther than 1.5 px from the defect's projection do not change.
+      const Rigid3 cam_from_part =
+          clean.cam_from_table() * TurntableStation::TableRotation(clean.AngleDeg(frame));
+      Eigen::Vector2d a, b;
+      clean.camera().Project(cam_from_part * defect.start, &a);
+      clean.camera().Project(cam_from_part * defect.end, &b);
+      cv::Mat near = cv::Mat::zeros(difference.size(), CV_8U);
+      const int reach = static_cast<int>(std::ceil(0.5 * defect.width_mm * 16 + 1.5));
+      cv::line(near, cv::Point(std::lround(a.x()), std::lround(a.y())),
+               cv::Point(std::lround(b.x()), std::lround(b.y())), 255, 2 * reach + 1);
+      cv::Mat outside;
+      difference.copyTo(outside, ~near);
+      EXPECT_EQ(cv::countNonZero(outside), 0) << defect.name << " frame " << frame;
+      double high = 0;
+      cv::minMaxLoc(difference, nullptr, &high);
+      strongest = std::max(strongest, high);
+      weakest = std::min(weakest, high);
+    }
+    std::cout << defect.name << ": largest change over the turn " << strongest << ", smallest " << weakest
+              << " grey levels\n";
+    EXPECT_GT(strongest, 40.0) << defect.name;  // a glint at some angle
+    // A straight groove hardly shows at other angles; some ring of a round dent always
+    // glints (each of its points only at some angles).
+    if (defect.kind == TurntableDefect::Kind::kScratch) EXPECT_LT(weakest, 20.0) << defect.name;
+  }
+}
+
+TEST(TurntableStationTest, BoardCornersWhereProjected) {
+  auto part = std::make_shared<const Mesh>(MakeTurntablePart());
+  const TurntableStation station(part, Rigid3::Identity(), {}, Quiet());
+  const TurntableBoard board;
+  for (double angle : {0.0, 70.0, 215.0}) {
+    const cv::Mat image = station.BoardImage(board, angle);
+    const Rigid3 cam_from_board =
+        station.cam_from_table() * TurntableStation::TableRotation(angle) * board.TableFromBoard();
+    std::vector<cv::Point2f> corners;
+    std::vector<Eigen::Vector2d> truth;
+    for (const Eigen::Vector3d& p : board.InnerCorners()) {
+      Eigen::Vector2d pixel;
+      ASSERT_TRUE(station.camera().Project(cam_from_board * p, &pixel));
+      truth.push_back(pixel);
+      corners.emplace_back(pixel.x() + 0.6, pixel.y() - 0.5);  // start off the truth
+    }
+    cv::cornerSubPix(image, corners, cv::Size(5, 5), cv::Size(-1, -1),
+                     cv::TermCriteria(cv::TermCriteria::EPS + cv::TermCriteria::COUNT, 50, 1e-4));
+    double worst = 0;
+    for (std::size_t i = 0; i < corners.size(); ++i) {
+      worst = std::max(worst, (Eigen::Vector2d(corners[i].x, corners[i].y) - truth[i]).norm());
+    }
+    EXPECT_LT(worst, 0.1) << "angle " << angle;
+  }
+}
+
+TEST(TurntableStationTest, BadOptionsNameTheField) {
+  TurntableStationOptions options;
+  options.angle_step_deg = 0;
+  try {
+    options.Check();
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.key(), "angle_step_deg");
+  }
+}
+
+}  // namespace
+}  // namespace cadinspect
