@@ -21,5 +21,6 @@ Action RegisterEvaluate(CLI::App& app);
 Action RegisterPlan(CLI::App& app);
 Action RegisterPores(CLI::App& app);
 Action RegisterLocate(CLI::App& app);
+Action RegisterTurntable(CLI::App& app);
 
 }  // namespace cadinspect::app

@@ -24,7 +24,7 @@ constexpr double kOnFaceMm = 0.05;  // a point this close to a defect's face pla
 
 void RequireFinitePositive(double value, const char* field) {
   if (!(std::isfinite(value) && value > 0)) {
-    throw InputError("<options>", field, "a finite number > 0");
+    throw InputError("<options>", field, "expected a finite number > 0");
   }
 }
 
@@ -115,7 +115,7 @@ std::vector<TurntableDefect> TurntableSampleDefects(const std::string& part_name
   using Kind = TurntableDefect::Kind;
   const Eigen::Vector3d up = Eigen::Vector3d::UnitZ();
   if (part_name == "scratches") {
-    TurntableDefect deep{Kind::kScratch, "deep_scratch", up, {2.0, -6.0, 8.0}, {12.0, 4.0, 8.0},
+    TurntableDefect deep{Kind::kScratch, "deep_scratch", up, {5.0, -6.0, 8.0}, {13.0, 3.0, 8.0},
                          0.5, 18.0};
     TurntableDefect fine{Kind::kScratch, "fine_scratch", up, {-13.0, -5.0, 14.0},
                          {-4.0, 6.0, 14.0}, 0.25, 6.0};
@@ -126,12 +126,12 @@ std::vector<TurntableDefect> TurntableSampleDefects(const std::string& part_name
                             5.0}};
   }
   if (part_name == "clean") return {};
-  throw InputError("<options>", "part", "one of scratches, dent, clean (got '" + part_name + "')");
+  throw InputError("<options>", "part", "expected one of scratches, dent, clean (got '" + part_name + "')");
 }
 
 ShadingOptions TurntableStationOptions::DefaultLighting() {
   ShadingOptions shading;
-  shading.ambient = 0.08;
+  shading.ambient = 0.25;
   shading.ring_light = 0.6;
   const double tilt = 15.0 * kDegToRad;
   // Directions the light travels; the camera sits on the -y side of the table.
@@ -141,19 +141,19 @@ ShadingOptions TurntableStationOptions::DefaultLighting() {
 }
 
 void TurntableStationOptions::Check() const {
-  if (width < 16 || height < 16) throw InputError("<options>", "width", "an image of at least 16 x 16");
+  if (width < 16 || height < 16) throw InputError("<options>", "width", "expected an image of at least 16 x 16");
   RequireFinitePositive(px_per_mm, "px_per_mm");
-  if (!(tilt_deg >= 0 && tilt_deg < 80)) throw InputError("<options>", "tilt_deg", "0 <= tilt < 80");
+  if (!(tilt_deg >= 0 && tilt_deg < 80)) throw InputError("<options>", "tilt_deg", "expected 0 <= tilt < 80");
   RequireFinitePositive(standoff_mm, "standoff_mm");
-  if (!std::isfinite(aim_height_mm)) throw InputError("<options>", "aim_height_mm", "a finite number");
+  if (!std::isfinite(aim_height_mm)) throw InputError("<options>", "aim_height_mm", "expected a finite number");
   RequireFinitePositive(angle_step_deg, "angle_step_deg");
-  if (angle_step_deg > 90) throw InputError("<options>", "angle_step_deg", "at most 90 degrees");
+  if (angle_step_deg > 90) throw InputError("<options>", "angle_step_deg", "expected at most 90 degrees");
   if (!(albedo_variation >= 0 && albedo_variation < 1)) {
-    throw InputError("<options>", "albedo_variation", "0 <= variation < 1");
+    throw InputError("<options>", "albedo_variation", "expected 0 <= variation < 1");
   }
-  if (!(table_albedo >= 0 && table_albedo <= 1)) throw InputError("<options>", "table_albedo", "0..1");
+  if (!(table_albedo >= 0 && table_albedo <= 1)) throw InputError("<options>", "table_albedo", "expected 0..1");
   if (!(noise_sigma >= 0 && std::isfinite(noise_sigma))) {
-    throw InputError("<options>", "noise_sigma", "a finite number >= 0");
+    throw InputError("<options>", "noise_sigma", "expected a finite number >= 0");
   }
   lighting.Check();
 }
@@ -308,8 +308,10 @@ cv::Mat TurntableStation::BoardImage(const TurntableBoard& board, double angle_d
           const Eigen::Vector3d direction = board_from_cam.rotation() * ray.direction;
           const Eigen::Vector3d p = origin - direction * (origin.z() / direction.z());
           const double i = std::floor(p.x() / s) + 1, j = std::floor(p.y() / s) + 1;
-          if (i < 0 || j < 0 || i >= board.squares_x || j >= board.squares_y) {
+          if (i < -1 || j < -1 || i > board.squares_x || j > board.squares_y) {
             sum += table;
+          } else if (i < 0 || j < 0 || i >= board.squares_x || j >= board.squares_y) {
+            sum += white;  // the board's white margin, one square wide
           } else {
             sum += (static_cast<long>(i + j) % 2 == 0) ? black : white;
           }

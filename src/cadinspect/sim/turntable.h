@@ -75,14 +75,14 @@ std::vector<TurntableDefect> TurntableSampleDefects(const std::string& part_name
 struct TurntableStationOptions {
   int width = 800;                 // image width, px
   int height = 600;                // image height, px
-  double px_per_mm = 16.0;         // fx = fy: magnification / pixel size
+  double px_per_mm = 12.0;         // fx = fy: magnification / pixel size
   double tilt_deg = 35.0;          // optical axis from the table's vertical
   double standoff_mm = 100.0;      // camera origin to the table centre (telecentric: any)
   double aim_height_mm = 5.0;      // the image centre looks at this height on the axis
   double angle_step_deg = 1.0;     // alpha: the table turns this much between frames
   Material part_material{0.35, 0.9, 200.0};  // polished metal
   double albedo_variation = 0.08;  // relative amplitude of the part's smooth colour changes
-  double table_albedo = 0.12;      // matte table
+  double table_albedo = 0.04;      // matte black table
   ShadingOptions lighting = DefaultLighting();
   double noise_sigma = 1.5;        // sensor noise, grey levels (8-bit)
   std::uint64_t seed = 1;          // noise and colour pattern
@@ -94,13 +94,15 @@ struct TurntableStationOptions {
 };
 
 // Checkerboard on the table for the calibration: `squares_x` x `squares_y` squares of
-// `square_mm`, centred `offset_mm` from the axis, seen at several table angles.
+// `square_mm` in a white margin one square wide, centred `offset_mm` from the axis,
+// seen at several table angles.
 struct TurntableBoard {
-  int squares_x = 10;
-  int squares_y = 8;
+  int squares_x = 10;  // the square at the origin's outside is black; one count even, one
+  int squares_y = 7;   // odd, so a half turn does not map the board onto itself
   double square_mm = 3.0;
   Eigen::Vector2d offset_mm = Eigen::Vector2d(2.0, -1.5);  // board centre from the axis
-  double yaw_deg = 10.0;           // board rotation on the table at angle 0
+  double yaw_deg = 0.0;            // board rotation on the table at angle 0 (0: square to
+                                   // the table's axes, which then are the board's)
   // Inner corners (squares_x - 1) x (squares_y - 1), row-major from the board origin, in
   // the board frame (z = 0; the board frame's origin is the first inner corner).
   std::vector<Eigen::Vector3d> InnerCorners() const;
