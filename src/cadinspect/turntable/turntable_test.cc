@@ -1,0 +1,138 @@
+// The turntable chain end to end on simulated sequences written to disk and read back:
+// the parts (two scratches, a dent, a clean part) at a coarser alpha than the
+// demo's 1 degree, scored against the simulator's truth; and bad sequence folders.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+
+#include "cadinspect/testing/testing.h"
+#include "cadinspect/turntable/simulate.h"
+#include "cadinspect/turntable/turntable_inspection.h"
+#include "cadinspect/util/error.h"
+#include "cadinspect/util/files.h"
+
+namespace cadinspect {
+namespace {
+
+using testing::TempDir;
+
+TurntableSimulationOptions Coarse(std::uint64_t seed) {
+  TurntableSimulationOptions options;
+  options.station.angle_step_deg = 3.0;  // 120 images
+  options.calibration_step_deg = 15.0;   // 24 board images
+  options.seed = seed;
+  return options;
+}
+
+struct Scored {
+  TurntableInspectionResult result;
+  TurntableEvaluation evaluation;
+};
+
+Scored SimulateAndInspect(const std::filesystem::path& folder, const std::string& part, std::uint64_t seed) {
+  SimulateTurntableSequence(folder, part, Coarse(seed));
+  const TurntableSequence sequence = ReadTurntableSequence(folder);
+  const std::optional<TurntableTruth> truth = ReadTurntableTruth(folder);
+  EXPECT_TRUE(truth.has_value());
+  Scored scored;
+  scored.result = InspectTurntable(sequence);
+  EXPECT_TRUE(scored.result.ok) << scored.result.message;
+  if (scored.result.ok && truth) scored.evaluation = EvaluateTurntable(scored.result, sequence, *truth);
+  const TurntableEvaluation& e = scored.evaluation;
+  std::cout << part << ": " << scored.result.defects.size() << " defects, " << scored.result.abnormal << " abnormal of "
+            << scored.result.inspected << " points; false defects " << e.false_defects << " (single shot "
+            << e.baseline_false_defects << "); magnification " << 100 * e.magnification_error << " %, axis "
+            << e.axis_error_deg << " deg, centre " << e.centre_error_px << " px, pose " << e.pose_position_error_mm
+            << " mm " << e.pose_angle_error_deg << " deg\n";
+  for (const TurntableDefectScore& d : e.defects) {
+    std::cout << "  " << d.name << ": recall " << d.recall << " of " << d.truth_points << " points, single shot "
+              << d.baseline_recall << "\n";
+  }
+  return scored;
+}
+
+void ExpectCalibratedAndLocated(const TurntableEvaluation& e) {
+  EXPECT_LT(e.magnification_error, 1e-3);  // 0.1 %
+  EXPECT_LT(e.axis_error_deg, 0.05);
+  EXPECT_LT(e.centre_error_px, 0.1);
+  EXPECT_LT(e.pose_position_error_mm, 0.1);
+  EXPECT_LT(e.pose_angle_error_deg, 0.1);
+}
+
+TEST(TurntableInspectionTest, ScratchesFoundAndBaselineWorse) {
+  TempDir dir;
+  const Scored s = SimulateAndInspect(dir.path() / "scratches", "scratches", 1);
+  ASSERT_TRUE(s.result.ok);
+  ExpectCalibratedAndLocated(s.evaluation);
+  ASSERT_EQ(s.evaluation.defects.size(), 2u);
+  double baseline_worst = 1;
+  for (const TurntableDefectScore& d : s.evaluation.defects) {
+    EXPECT_GE(d.recall, 0.9) << d.name;
+    EXPECT_GT(d.truth_points, 10) << d.name;
+    baseline_worst = std::min(baseline_worst, d.baseline_recall);
+  }
+  EXPECT_EQ(s.evaluation.false_defects, 0);
+  // The single shot, even on the image each defect shows best in, finds less or more
+  // that is not there.
+  EXPECT_TRUE(s.evaluation.baseline_false_defects > 0 || baseline_worst < 0.9);
+  // Each scratch is one defect found on the CAD where it is.
+  EXPECT_GE(s.result.defects.size(), 2u);
+}
+
+TEST(TurntableInspectionTest, DentFoundCleanPartClean) {
+  TempDir dir;
+  const Scored dent = SimulateAndInspect(dir.path() / "dent", "dent", 2);
+  ASSERT_TRUE(dent.result.ok);
+  ASSERT_EQ(dent.evaluation.defects.size(), 1u);
+  EXPECT_GE(dent.evaluation.defects[0].recall, 0.9);
+  EXPECT_EQ(dent.evaluation.false_defects, 0);
+  EXPECT_TRUE(dent.evaluation.baseline_false_defects > 0 || dent.evaluation.defects[0].baseline_recall < 0.9);
+  const Scored clean = SimulateAndInspect(dir.path() / "clean", "clean", 3);
+  ASSERT_TRUE(clean.result.ok);
+  ExpectCalibratedAndLocated(clean.evaluation);
+  EXPECT_EQ(clean.result.defects.size(), 0u);
+  EXPECT_EQ(clean.evaluation.false_defects, 0);
+  // The bottom is never seen and says so; the rest is inspected.
+  EXPECT_GT(clean.result.inspected, 3000);
+  EXPECT_GT(clean.result.uninspected, 1000);
+}
+
+TEST(TurntableSequenceTest, BadFoldersNameTheFileAndKey) {
+  TempDir dir;
+  EXPECT_THROW(ReadTurntableSequence(dir.path()), InputError);  // no turntable.json
+  TurntableSimulationOptions options = Coarse(4);
+  options.station.angle_step_deg = 90;  // 4 frames
+  options.calibration_step_deg = 45;
+  const std::filesystem::path folder = dir.path() / "s";
+  SimulateTurntableSequence(folder, "clean", options);
+  EXPECT_NO_THROW(ReadTurntableSequence(folder));
+  // Simulating into a folder that is not empty is refused (nothing is overwritten).
+  EXPECT_THROW(SimulateTurntableSequence(folder, "clean", options), InputError);
+  std::string text = ReadFileToString(folder / "turntable.json");
+  const auto replace = [&](const std::string& from, const std::string& to) {
+    std::string changed = text;
+    changed.replace(changed.find(from), from.size(), to);
+    WriteFileAtomically(folder / "turntable.json", changed);
+  };
+  replace("\"width\": 800", "\"width\": 640");
+  try {
+    ReadTurntableSequence(folder);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.key(), "calibration[0].image") << e.what();
+  }
+  replace("calibration/b000.png", "../b000.png");
+  EXPECT_THROW(ReadTurntableSequence(folder), InputError);
+  replace("\"inner_y\": 6", "\"inner_y\": 7");
+  try {
+    ReadTurntableSequence(folder);
+    FAIL();
+  } catch (const InputError& e) {
+    EXPECT_EQ(e.key(), "board.inner_y") << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace cadinspect
