@@ -656,6 +656,9 @@ void TablePoseOptions::Check() const {
   if (outline_iterations < 1) {
     throw InputError("<options>", "outline_iterations", "expected >= 1");
   }
+  if (!finite_positive(max_corner_rms_px)) {
+    throw InputError("<options>", "max_corner_rms_px", "expected a finite value > 0");
+  }
   if (!finite_positive(max_outline_rms_px)) {
     throw InputError("<options>", "max_outline_rms_px", "expected a finite value > 0");
   }
@@ -845,6 +848,9 @@ TablePoseResult EstimateTablePose(const cv::Mat& image, const Mesh& part, const 
   if (options.refine_outline && result.outline_rms_px > options.max_outline_rms_px) {
     return NotFound(
         result, "poor outline fit: rms " + Str(result.outline_rms_px) + " px > max_outline_rms_px");
+  }
+  if (result.rms_px > options.max_corner_rms_px) {
+    return NotFound(result, "poor corner fit (eq. 2): rms " + Str(result.rms_px) + " px > max_corner_rms_px");
   }
   result.found = true;
   return result;

@@ -95,6 +95,7 @@ struct TablePoseOptions {
   double outline_gate_px = 4;       // outline points farther off are left out (> 0)
   int outline_iterations = 20;      // Gauss-Newton iterations (>= 1)
   double max_outline_rms_px = 2.0;  // a worse final outline fit: found = false
+  double max_corner_rms_px = 3.0;   // a worse final corner fit (sqrt E, eq. 2): found = false
 
   void Check() const;  // InputError("<options>", field, ...)
 };

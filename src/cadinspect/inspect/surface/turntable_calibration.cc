@@ -59,12 +59,17 @@ std::vector<Eigen::Vector2d> DetectCheckerboard(const cv::Mat& image, const Chec
   }
   // OpenCV's classic detector, then sub-pixel corners in a window of about a third of a
   // square.
+  // The search on a lightly blurred copy (sensor noise makes many small contours, which
+  // the quad search is slow on), first with a global threshold, then adaptive ones.
   std::vector<cv::Point2f> found;
   const cv::Size size(board.inner_x, board.inner_y);
-  if (cv::findChessboardCorners(image, size, found,
-                                cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE |
-                                    cv::CALIB_CB_FAST_CHECK) &&
-      static_cast<int>(found.size()) == board.inner_x * board.inner_y) {
+  cv::Mat blurred;
+  cv::GaussianBlur(image, blurred, cv::Size(), 1.0);
+  const bool detected =
+      cv::findChessboardCorners(blurred, size, found, cv::CALIB_CB_FAST_CHECK) ||
+      cv::findChessboardCorners(blurred, size, found,
+                                cv::CALIB_CB_ADAPTIVE_THRESH | cv::CALIB_CB_NORMALIZE_IMAGE | cv::CALIB_CB_FAST_CHECK);
+  if (detected && static_cast<int>(found.size()) == board.inner_x * board.inner_y) {
     double spacing = 1e9;  // the shortest distance between neighbouring corners
     for (int j = 0; j < board.inner_y; ++j) {
       for (int i = 0; i + 1 < board.inner_x; ++i) {
@@ -80,17 +85,27 @@ std::vector<Eigen::Vector2d> DetectCheckerboard(const cv::Mat& image, const Chec
   std::vector<Eigen::Vector2d> corners;
   corners.reserve(found.size());
   for (const cv::Point2f& p : found) corners.emplace_back(p.x, p.y);
+  // A right-handed board frame seen from its +z side turns from x to y counter-clockwise
+  // as the image is viewed (u right, v down); numbered the other way (mirrored), each
+  // row is reversed.
+  const Eigen::Vector2d along = corners[1] - corners[0], across = corners[board.inner_x] - corners[0];
+  if (along.x() * across.y() - along.y() * across.x() > 0) {
+    for (int j = 0; j < board.inner_y; ++j) {
+      std::reverse(corners.begin() + j * board.inner_x, corners.begin() + (j + 1) * board.inner_x);
+    }
+  }
   // The square outside the first corner is black: compare its grey with the square
-  // diagonally inside; a brighter one means the board was numbered from its far end.
+  // beside it (diagonal neighbours share a colour, side neighbours do not); a brighter
+  // one means the board was numbered from its far end.
   const auto grey_at = [&](const Eigen::Vector2d& p) {
     const int u = std::clamp(static_cast<int>(std::lround(p.x())), 0, image.cols - 1);
     const int v = std::clamp(static_cast<int>(std::lround(p.y())), 0, image.rows - 1);
     return static_cast<double>(image.at<std::uint8_t>(v, u));
   };
-  const Eigen::Vector2d diagonal = 0.5 * ((corners[1] - corners[0]) + (corners[board.inner_x] - corners[0]));
-  if (grey_at(corners[0] - diagonal) > grey_at(corners[0] + diagonal)) {
-    std::reverse(corners.begin(), corners.end());
-  }
+  const Eigen::Vector2d step = corners[1] - corners[0], next_row = corners[board.inner_x] - corners[0];
+  const double outside = grey_at(corners[0] - 0.5 * (step + next_row));
+  const double beside = grey_at(corners[0] + 0.5 * (step - next_row));
+  if (outside > beside) std::reverse(corners.begin(), corners.end());
   if (!previous.empty()) OrderLike(previous, &corners);
   return corners;
 }
@@ -200,11 +215,10 @@ TurntableCalibrationResult CalibrateTurntableFromCorners(const std::vector<std::
   }
   result.centre_px = result.centre.centre_px;
   // The table frame from the first calibration view's board.
-  Rigid3 cam_from_board = result.calibration.cam_from_board.front();
+  const Rigid3 cam_from_board = result.calibration.cam_from_board.front();
   if ((cam_from_board.rotation() * Eigen::Vector3d::UnitZ()).z() > 0) {
-    // The board's z points away from the camera (its corners were found mirrored):
-    // turn the frame about its x axis so that z points up, out of the table.
-    cam_from_board = cam_from_board * Rigid3::AxisAngle(Eigen::Vector3d::UnitX(), std::numbers::pi);
+    result.message = "the board is seen from below (its normal points away from the camera)";
+    return result;
   }
   const Eigen::Vector3d centre_on_board = TableCentreOnPlane(result.camera, cam_from_board, result.centre_px);
   const double first_angle = angles_deg[detected.front()];

@@ -138,6 +138,22 @@ TEST_F(TurntableCalibrationTest, TooFewBoardsSaySo) {
   EXPECT_NE(result.message.find("found in 0 of 36"), std::string::npos) << result.message;
 }
 
+// The table frame's axes are the board's: a board laid turned by a half turn (or by
+// 90 degrees) gives a table frame turned the same, found from the squares' colours and
+// the board's handedness, not from how OpenCV happened to number the corners.
+TEST_F(TurntableCalibrationTest, TableFrameFollowsTheBoard) {
+  for (const double yaw : {180.0, 90.0}) {
+    TurntableBoard board;
+    board.yaw_deg = yaw;
+    const BoardTurn turn = RenderTurn(*station_, board, 20.0);
+    const TurntableCalibrationResult result = CalibrateTurntable(turn.images, turn.angles, SpecOf(board));
+    ASSERT_TRUE(result.ok) << result.message;
+    const Eigen::Matrix3d expected =
+        (station_->cam_from_table() * TurntableStation::TableRotation(yaw)).rotation();
+    EXPECT_LT(AngleDeg(result.cam_from_table.rotation(), expected), 0.1) << "yaw " << yaw;
+  }
+}
+
 // Images without the board found (hidden, blurred) are skipped; a third of them missing
 // changes the figures little.
 TEST_F(TurntableCalibrationTest, MissingBoardsAreSkipped) {
