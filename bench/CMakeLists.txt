@@ -34,3 +34,7 @@ target_link_libraries(coverage_bench PRIVATE cadinspect_plan cadinspect_sim)
 add_executable(locate_bench locate_bench.cc)
 target_link_libraries(locate_bench PRIVATE cadinspect_locate)
 target_compile_definitions(locate_bench PRIVATE CADINSPECT_BENCH_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+
+# Turntable surface inspection (paper 002): per stage for a 360-image sequence, beside the single-shot baseline (docs/BENCHMARKS.md).
+add_executable(turntable_bench turntable_bench.cc)
+target_link_libraries(turntable_bench PRIVATE cadinspect_turntable)

@@ -62,7 +62,13 @@ Action RegisterTurntable(CLI::App& app) {
     simulation.seed = o->seed;
     simulation.Check();
     if (o->simulate && o->parts.empty()) o->parts = {"scratches", "dent", "clean"};
-    for (const std::string& part : o->parts) TurntableSampleDefects(part);  // names checked before writing
+    for (const std::string& part : o->parts) {  // names checked before anything is written
+      try {
+        TurntableSampleDefects(part);
+      } catch (const InputError& e) {
+        throw InputError("<options>", "--parts", e.expected());
+      }
+    }
     // Read recorded sequences before writing anything.
     std::vector<TurntableSequence> sequences;
     for (const std::string& folder : o->sequences) sequences.push_back(ReadTurntableSequence(folder));

@@ -25,7 +25,7 @@ check() {  # check NAME EXPECTED_RC STDERR_PATTERN -- command...
 check version 0 '^cadinspect [0-9]+\.[0-9]+' -- "$bin" version
 check help 0 'simulate' -- "$bin" help
 check help-command 0 '--out' -- "$bin" help render
-for command in info render simulate plan pores locate demo; do
+for command in info render simulate plan pores locate turntable demo; do
   check "$command --help" 0 'Usage|OPTIONS|Options' -- "$bin" "$command" --help
 done
 check no-command 2 'Commands|Subcommands|SUBCOMMANDS' -- "$bin"
@@ -120,6 +120,17 @@ sed 's/"fx"/"focal"/' "$rec/depth_camera.json" > "$work/bad_camera.json"
 check locate-bad-intrinsics 2 'bad_camera.json.*fx' -- "$bin" locate --depth "$rec/depth.png" --intrinsics "$work/bad_camera.json" "${models[@]}" --out "$work/loc-x8"
 check locate-8-bit-depth 2 'v00.png.*16-bit' -- "$bin" locate --depth "$work/ds/images/v00.png" --intrinsics "$rec/depth_camera.json" "${models[@]}" --out "$work/loc-x9"
 check locate-recorded-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" locate --cloud "$rec/cloud.pcd" "${models[@]}" --out "$work/loc-depth"
+# turntable: a coarse simulated turn of the clean part, then the same folder read back as a
+# recorded sequence; bad usage and bad sequences are input errors.
+check turntable-simulate 0 'clean: 0 defect' -- "$bin" turntable --simulate --parts clean --alpha 12 --calibration-step 30 --out "$work/tt"
+check turntable-format 0 '"cadinspect.turntable_result/1"' -- grep '"format"' "$work/tt/result.json"
+check turntable-summary 0 '"false_defects"' -- grep '"false_defects"' "$work/tt/result.json"
+check turntable-report 0 'Precision and recall against lambda' -- grep -o 'Precision and recall against lambda' "$work/tt/report.html"
+check turntable-recorded 0 'clean: 0 defect' -- "$bin" turntable --sequence "$work/tt/sequences/clean" --out "$work/tt2"
+check turntable-no-input 2 'simulate' -- "$bin" turntable --out "$work/tt3"
+check turntable-bad-part 2 'scratches, dent, clean' -- "$bin" turntable --simulate --parts bent --out "$work/tt4"
+check turntable-missing-sequence 2 'turntable.json' -- "$bin" turntable --sequence "$work/nope" --out "$work/tt5"
+check turntable-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" turntable --simulate --parts clean --alpha 12 --out "$work/tt"
 check pores-export 0 'wrote' -- "$bin" pores --shape flat --width 24 --height 24 --singles 10 --clusters 2 --cluster-size 4 --export "$work/mold" --out "$work/pores5"
 for f in nominal/pores.json nominal/flat.stl printed/pores.json printed/flat.stl; do
   if [ -s "$work/mold/$f" ]; then pass "pores --export wrote $f"; else fail "pores --export did not write $f"; fi
