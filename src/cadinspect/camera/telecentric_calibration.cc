@@ -18,6 +18,7 @@
 
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/statistics.h"
 
 namespace cadinspect {
 namespace {
@@ -83,23 +84,10 @@ std::string Number(double value) {
   return stream.str();
 }
 
-double Median(std::vector<double> values) {
-  CADINSPECT_CHECK(!values.empty()) << "median of nothing";
-  const size_t middle = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + middle, values.end());
-  const double upper = values[middle];
-  if (values.size() % 2 == 1) return upper;
-  const double lower = *std::max_element(values.begin(), values.begin() + middle);
-  return 0.5 * (lower + upper);
-}
 
 // Median and 1.4826 * median absolute deviation (the normal sigma for normal data).
 std::pair<double, double> MedianAndSpread(const std::vector<double>& values) {
-  const double median = Median(values);
-  std::vector<double> deviations;
-  deviations.reserve(values.size());
-  for (double value : values) deviations.push_back(std::abs(value - median));
-  return {median, 1.4826 * Median(deviations)};
+  return {Median(values), 1.4826 * MedianAbsoluteDeviation(values)};
 }
 
 Eigen::Matrix3d MirrorRotation(const Eigen::Matrix3d& rotation) {

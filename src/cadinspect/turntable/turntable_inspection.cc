@@ -14,6 +14,7 @@
 
 #include "cadinspect/io/image_io.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/statistics.h"
 
 namespace cadinspect {
 namespace {
@@ -40,12 +41,6 @@ cv::Mat ReadFrame(const TurntableSequence& sequence, const std::vector<Turntable
                        std::string(key) + "[" + std::to_string(k) + "].image");
 }
 
-double Median(std::vector<double> values) {
-  if (values.empty()) return kNaN;
-  const std::size_t mid = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + mid, values.end());
-  return values[mid];
-}
 
 // median + mads * 1.4826 MAD of the finite values.
 double RobustThreshold(const std::vector<double>& values, double mads) {
@@ -53,9 +48,7 @@ double RobustThreshold(const std::vector<double>& values, double mads) {
   for (double v : values) {
     if (std::isfinite(v)) finite.push_back(v);
   }
-  const double median = Median(finite);
-  for (double& v : finite) v = std::abs(v - median);
-  return median + mads * 1.4826 * Median(finite);
+  return Median(finite) + mads * 1.4826 * MedianAbsoluteDeviation(finite);
 }
 
 // The longest circular run of true values: (start, length); the whole ring gives (0, n).

@@ -12,6 +12,7 @@
 
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/statistics.h"
 
 namespace cadinspect {
 namespace {
@@ -54,16 +55,6 @@ bool RowFinite(const cv::Mat& matrix, int row) {
   return true;
 }
 
-// Median of values (reordered); NaN when empty.
-double Median(std::vector<double>& values) {
-  if (values.empty()) return kNaN;
-  const size_t middle = values.size() / 2;
-  std::nth_element(values.begin(), values.begin() + middle, values.end());
-  const double upper = values[middle];
-  if (values.size() % 2 == 1) return upper;
-  const double lower = *std::max_element(values.begin(), values.begin() + middle);
-  return 0.5 * (lower + upper);
-}
 
 // Mean of the values between the trim_fraction quantiles at each end (reordered).
 double TrimmedMean(std::vector<double>& values, double trim_fraction) {
