@@ -131,7 +131,7 @@ std::vector<TurntableDefect> TurntableSampleDefects(const std::string& part_name
 
 ShadingOptions TurntableStationOptions::DefaultLighting() {
   ShadingOptions shading;
-  shading.ambient = 0.25;
+  shading.ambient = 0.4;
   shading.ring_light = 0.6;
   const double tilt = 15.0 * kDegToRad;
   // Directions the light travels; the camera sits on the -y side of the table.

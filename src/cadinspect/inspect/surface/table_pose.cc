@@ -12,6 +12,7 @@
 #include <utility>
 
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/statistics.h"
 
 namespace cadinspect {
 
@@ -656,8 +657,8 @@ void TablePoseOptions::Check() const {
   if (outline_iterations < 1) {
     throw InputError("<options>", "outline_iterations", "expected >= 1");
   }
-  if (!finite_positive(max_corner_rms_px)) {
-    throw InputError("<options>", "max_corner_rms_px", "expected a finite value > 0");
+  if (!finite_positive(max_corner_median_px)) {
+    throw InputError("<options>", "max_corner_median_px", "expected a finite value > 0");
   }
   if (!finite_positive(max_outline_rms_px)) {
     throw InputError("<options>", "max_outline_rms_px", "expected a finite value > 0");
@@ -849,8 +850,19 @@ TablePoseResult EstimateTablePose(const cv::Mat& image, const Mesh& part, const 
     return NotFound(
         result, "poor outline fit: rms " + Str(result.outline_rms_px) + " px > max_outline_rms_px");
   }
-  if (result.rms_px > options.max_corner_rms_px) {
-    return NotFound(result, "poor corner fit (eq. 2): rms " + Str(result.rms_px) + " px > max_corner_rms_px");
+  // The median corner distance, so that one corner matched to the wrong model corner
+  // does not refuse a good pose.
+  {
+    std::vector<double> distances;
+    Eigen::Vector2d q;
+    for (const Match& m : matches) {
+      if (projector.Project(model.vertices[m.vertex], pose, &q)) distances.push_back((q - result.corners_px[m.image]).norm());
+    }
+    result.median_corner_px = Median(distances);
+  }
+  if (!(result.median_corner_px <= options.max_corner_median_px)) {
+    return NotFound(result, "poor corner fit (eq. 2): median corner distance " + Str(result.median_corner_px) +
+                                " px > max_corner_median_px");
   }
   result.found = true;
   return result;

@@ -95,7 +95,8 @@ struct TablePoseOptions {
   double outline_gate_px = 4;       // outline points farther off are left out (> 0)
   int outline_iterations = 20;      // Gauss-Newton iterations (>= 1)
   double max_outline_rms_px = 2.0;  // a worse final outline fit: found = false
-  double max_corner_rms_px = 3.0;   // a worse final corner fit (sqrt E, eq. 2): found = false
+  double max_corner_median_px = 2.0;  // a larger median distance of the matched corners at the
+                                      // final pose: found = false (one mismatch is tolerated)
 
   void Check() const;  // InputError("<options>", field, ...)
 };
@@ -109,6 +110,7 @@ struct TablePoseResult {
                                // found (not wrapped)
   Rigid3 table_from_part;      // [Rz(theta) | (x, y, 0)] * table_from_rest
   double rms_px = 0;           // sqrt(E) of eq. 2 over the matched corners at the final pose
+  double median_corner_px = 0;  // median distance of the matched corners at the final pose
   double outline_rms_px = 0;   // rms distance of the outline points (0 without refinement)
   int image_corners = 0;       // corners detected on the silhouette
   int matched_corners = 0;     // matched to model corners at the final pose
