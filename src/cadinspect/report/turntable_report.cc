@@ -140,10 +140,8 @@ cv::Mat DefectMap(const TurntableRun& run) {
   cv::Mat map;
   cv::cvtColor(grey, map, cv::COLOR_GRAY2BGR);
   const Rigid3 cam_from_part = CamFromPart(r, run.sequence.frames.front().angle_deg);
-  const float* visible = nullptr;
   for (std::size_t i = 0; i < r.grid.points.size(); ++i) {
-    visible = r.transitions.ptr<float>(static_cast<int>(i));
-    if (!std::isfinite(visible[0])) continue;
+    if (!std::isfinite(r.transitions.at<float>(static_cast<int>(i), 0))) continue;  // not seen in it
     Eigen::Vector2d pixel;
     if (!r.calibration.camera.Project(cam_from_part * r.grid.points[i].point_in_part, &pixel)) continue;
     const cv::Point at(static_cast<int>(std::lround(pixel.x())), static_cast<int>(std::lround(pixel.y())));
@@ -157,7 +155,7 @@ cv::Mat DefectMap(const TurntableRun& run) {
     if (r.status[i] == PointStatus::kAbnormal) {
       cv::circle(map, at, 2, cv::Scalar(0, 0, 255), cv::FILLED, cv::LINE_AA);
     } else if (r.status[i] == PointStatus::kNormal) {
-      map.at<cv::Vec3b>(at) = cv::Vec3b(60, 200, 60);
+      cv::circle(map, at, 1, cv::Scalar(60, 200, 60), cv::FILLED);
     }
   }
   return map;

@@ -54,7 +54,7 @@ struct TurntableInspectionOptions {
   int min_defect_points = 3;         // smaller clusters of abnormal points are not defects
   SingleShotOptions baseline;
   // Rows of the precision/recall-versus-lambda table: each surface's lambda times these.
-  std::vector<double> lambda_factors = {0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 5.0};
+  std::vector<double> lambda_factors = {0.5, 0.75, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0};
 
   // Points a whole spacing from their surface's edges, so that the max over a cell never
   // reaches the next face's pixels (with the pose's and the pixels' own half pixel).
