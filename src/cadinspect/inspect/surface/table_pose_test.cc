@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <functional>
+
 #include <opencv2/core.hpp>
 
 #include <algorithm>
@@ -231,45 +233,21 @@ TEST(TablePoseTest, BadOptionsAndImagesAreInputErrors) {
   const cv::Mat good = cv::Mat::zeros(600, 800, CV_8U);
   const TablePoseOptions defaults;
   EXPECT_NO_THROW(defaults.Check());
-  {
+  // Each bad field, alone, is an InputError naming it.
+  const std::vector<std::pair<std::string, std::function<void(TablePoseOptions&)>>> bad = {
+      {"threshold", [](TablePoseOptions& o) { o.threshold = 300; }},
+      {"morphology_radius_px", [](TablePoseOptions& o) { o.morphology_radius_px = -1; }},
+      {"harris_block_size", [](TablePoseOptions& o) { o.harris_block_size = 4; }},
+      {"corner_quality", [](TablePoseOptions& o) { o.corner_quality = 0; }},
+      {"match_gate_px", [](TablePoseOptions& o) { o.match_gate_px = std::nan(""); }},
+      {"scan_step_deg", [](TablePoseOptions& o) { o.scan_step_deg = 0; }},
+      {"max_iterations", [](TablePoseOptions& o) { o.max_iterations = 0; }},
+      {"min_matched_corners", [](TablePoseOptions& o) { o.min_matched_corners = 1; }},
+      {"max_corner_median_px", [](TablePoseOptions& o) { o.max_corner_median_px = 0; }}};
+  for (const auto& [key, spoil] : bad) {
     TablePoseOptions o;
-    o.threshold = 300;
-    ExpectInputError(good, o, "<options>", "threshold");
-  }
-  {
-    TablePoseOptions o;
-    o.morphology_radius_px = -1;
-    ExpectInputError(good, o, "<options>", "morphology_radius_px");
-  }
-  {
-    TablePoseOptions o;
-    o.harris_block_size = 4;
-    ExpectInputError(good, o, "<options>", "harris_block_size");
-  }
-  {
-    TablePoseOptions o;
-    o.corner_quality = 0;
-    ExpectInputError(good, o, "<options>", "corner_quality");
-  }
-  {
-    TablePoseOptions o;
-    o.match_gate_px = std::nan("");
-    ExpectInputError(good, o, "<options>", "match_gate_px");
-  }
-  {
-    TablePoseOptions o;
-    o.scan_step_deg = 0;
-    ExpectInputError(good, o, "<options>", "scan_step_deg");
-  }
-  {
-    TablePoseOptions o;
-    o.max_iterations = 0;
-    ExpectInputError(good, o, "<options>", "max_iterations");
-  }
-  {
-    TablePoseOptions o;
-    o.min_matched_corners = 1;
-    ExpectInputError(good, o, "<options>", "min_matched_corners");
+    spoil(o);
+    ExpectInputError(good, o, "<options>", key);
   }
   ExpectInputError(cv::Mat(), defaults, "<image>", "");
   ExpectInputError(cv::Mat::zeros(600, 800, CV_16U), defaults, "<image>", "type");
