@@ -26,5 +26,6 @@ cadinspect_module(inspect_pores FOLDER inspect/pores DEPS cadinspect_localize ca
 cadinspect_module(locate DEPS cadinspect_localize cadinspect_sim)
 cadinspect_module(inspect_surface FOLDER inspect/surface DEPS cadinspect_io opencv_imgproc opencv_calib3d TEST_DEPS cadinspect_sim)
 cadinspect_module(turntable DEPS cadinspect_inspect_surface cadinspect_sim)
+cadinspect_module(inspect_lens FOLDER inspect/lens DEPS cadinspect_util opencv_imgproc)
 cadinspect_module(eval DEPS cadinspect_util)
 cadinspect_module(report DEPS cadinspect_inspect_assembly cadinspect_inspect_pores cadinspect_turntable cadinspect_eval cadinspect_plan SQLite::SQLite3 TEST_DEPS cadinspect_sim)
