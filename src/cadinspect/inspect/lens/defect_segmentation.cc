@@ -15,16 +15,6 @@ namespace {
 
 constexpr char kSegmentation[] = "<segmentation>";
 
-// Local, so that this file does not depend on guideline.cc.
-const char* ZoneName(LensZone zone) {
-  switch (zone) {
-    case LensZone::kRed: return "red";
-    case LensZone::kYellow: return "yellow";
-    case LensZone::kGreen: return "green";
-  }
-  return "?";
-}
-
 std::string Number(double value) {
   std::ostringstream out;
   out << value;
@@ -351,7 +341,7 @@ LensDecision JudgeDefects(const std::vector<LensDefect>& defects,
     v.limit_value = limit_value;
     std::ostringstream reason;
     if (index >= 0) reason << "defect " << index << " ";
-    reason << "in the " << ZoneName(zone) << " zone: " << what << " " << value << " > "
+    reason << "in the " << ToString(zone) << " zone: " << what << " " << value << " > "
            << limit << " " << limit_value;
     v.reason = reason.str();
     decision.violations.push_back(v);
