@@ -121,7 +121,7 @@ void RosinOptions::Check() const {
   }
 }
 
-void SegmentationOptions::Check() const {
+void LensSegmentationOptions::Check() const {
   if (fixed_threshold < -1 || fixed_threshold > 255) {
     throw InputError("<options>", "fixed_threshold",
                      "expected -1 (Rosin) or a value in [0, 255], got " +
@@ -133,6 +133,9 @@ void SegmentationOptions::Check() const {
   }
   if (!(linear_elongation >= 1 && std::isfinite(linear_elongation))) {
     throw InputError("<options>", "linear_elongation", "expected a finite value >= 1");
+  }
+  if (min_contrast < 0 || min_contrast > 255) {
+    throw InputError("<options>", "min_contrast", "expected a value in [0, 255], got " + Number(min_contrast));
   }
 }
 
@@ -215,7 +218,7 @@ double LargestFeretDistance(const std::vector<cv::Point>& points) {
 
 LensDefectResult SegmentDefects(const cv::Mat& aspect_8u, const cv::Mat& roi_mask,
                                 const cv::Mat& zone_map, double mm_per_px,
-                                const SegmentationOptions& options) {
+                                const LensSegmentationOptions& options) {
   options.Check();
   CheckMat8u(aspect_8u, kSegmentation, "aspect");
   CheckMask(roi_mask, aspect_8u, kSegmentation, "roi_mask");
@@ -255,6 +258,14 @@ LensDefectResult SegmentDefects(const cv::Mat& aspect_8u, const cv::Mat& roi_mas
     if (!result.rosin.found) {
       result.message = "no threshold: " + result.rosin.message;
       return result;
+    }
+    // On a defect-free image Rosin's line still ends at the noise's last bin, so its
+    // threshold lies within the noise; a minimum contrast from the background peak keeps
+    // the noise out.
+    if (options.min_contrast > 0) {
+      result.threshold = result.bright
+                             ? std::max(result.threshold, result.rosin.peak + options.min_contrast)
+                             : std::min(result.threshold, result.rosin.peak - options.min_contrast);
     }
   }
 

@@ -25,7 +25,7 @@
 // the disc of the same area, sqrt(4 A / pi).
 //
 // Judgement: a defect is linear when major axis / equivalent diameter exceeds
-// SegmentationOptions::linear_elongation, else punctual. Punctual defects are judged by
+// LensSegmentationOptions::linear_elongation, else punctual. Punctual defects are judged by
 // their diameter, taken as the major axis (an irregular spot by its largest extent),
 // linear ones by their length (the major axis); every defect's area is judged against
 // the surface limit. The paper's "50-pixel rule" (a region of more than 50 px rejects;
@@ -87,12 +87,14 @@ int RosinThreshold(const cv::Mat& image_8u, const cv::Mat& mask = {},
 enum class LensDefectKind { kPunctual = 0, kLinear = 1 };
 std::string ToString(LensDefectKind kind);
 
-struct SegmentationOptions {
+struct LensSegmentationOptions {
   int fixed_threshold = -1;        // -1: Rosin's threshold; 0..255: defects are > it
   RosinOptions rosin;              // the Rosin threshold's options (its side: bright
                                    // defects are > it, dark ones < it)
   int min_region_px = 1;           // regions of fewer pixels are noise and dropped
   double linear_elongation = 3.0;  // major axis / equivalent diameter above it: linear
+  int min_contrast = 0;            // with Rosin: the threshold is at least this far from
+                                   // the histogram's peak (0: Rosin's alone, the paper)
 
   void Check() const;  // InputError("<options>", field, ...)
 };
@@ -129,7 +131,7 @@ struct LensDefectResult {
 // "aspect" / "roi_mask" / "zone_map" / "mm_per_px", ...) and the options' InputError.
 LensDefectResult SegmentDefects(const cv::Mat& aspect_8u, const cv::Mat& roi_mask,
                                 const cv::Mat& zone_map, double mm_per_px,
-                                const SegmentationOptions& options = {});
+                                const LensSegmentationOptions& options = {});
 
 // The largest distance between two of the points (0 for fewer than two).
 double LargestFeretDistance(const std::vector<cv::Point>& points);

@@ -194,7 +194,7 @@ TEST(LensDefectSegmentation, BlobsOnNoisyBackground) {
   roi.rowRange(185, 200).setTo(0);
   cv::circle(aspect, {120, 192}, 4, cv::Scalar(250), cv::FILLED);
 
-  SegmentationOptions options;
+  LensSegmentationOptions options;
   options.min_region_px = 4;
   const LensDefectResult r = SegmentDefects(aspect, roi, Zones(size, 120), 0.1, options);
   ASSERT_TRUE(r.threshold_found) << r.message;
@@ -238,7 +238,7 @@ TEST(LensDefectSegmentation, FlatImageHasNoThreshold) {
 }
 
 LensDefectResult SegmentDrawn(const cv::Mat& drawn, double mm_per_px) {
-  SegmentationOptions options;
+  LensSegmentationOptions options;
   options.fixed_threshold = 0;
   return SegmentDefects(drawn, {}, Zones(drawn.size(), drawn.cols), mm_per_px, options);
 }
@@ -328,7 +328,7 @@ TEST(LensDefectSegmentation, BadInputsNameTheKey) {
   EXPECT_EQ(key_of([&] { SegmentDefects(a, {}, z, 0.0); }), "mm_per_px");
   EXPECT_EQ(key_of([&] { SegmentDefects(a, {}, z, -0.1); }), "mm_per_px");
   EXPECT_EQ(key_of([&] { SegmentDefects(a, {}, z, std::nan("")); }), "mm_per_px");
-  SegmentationOptions o;
+  LensSegmentationOptions o;
   o.min_region_px = 0;
   EXPECT_EQ(key_of([&] { SegmentDefects(a, {}, z, 0.1, o); }), "min_region_px");
   o = {};

@@ -1,5 +1,7 @@
 #include "cadinspect/inspect/lens/guideline.h"
 
+#include <numbers>
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -50,7 +52,10 @@ double SmallestDefectMm(const ZoneLimits& limits) {
 
 LensGuideline DefaultLensGuideline() {
   LensGuideline guideline;
-  guideline[LensZone::kRed] = ZoneLimits{1.0, 1.0, 0.0, 1};
+  // Figure 3's red "not visible" surface limit, read as: no stain larger than the
+  // largest spot accepted there (a 1 mm disc). A limit of 0 would reject every spot,
+  // however small, through its area.
+  guideline[LensZone::kRed] = ZoneLimits{1.0, 1.0, 0.25 * std::numbers::pi, 1};
   guideline[LensZone::kYellow] = ZoneLimits{1.5, 2.0, 6.0, 2};
   guideline[LensZone::kGreen] = ZoneLimits{2.0, 5.0, 10.0, 3};
   return guideline;

@@ -55,11 +55,12 @@ double SmallestDefectMm(const ZoneLimits& limits);
 // The guideline of the paper's commercial lens (§4: "the minimum defect size that has
 // to be detected is a punctual defect of 1 mm of diameter"), shaped like figure 3:
 //   zone    punctual  linear  surface  count
-//   red     1.0 mm    1 mm    0 mm^2   1      (figure 3: surface "not visible")
+//   red     1.0 mm    1 mm    0.785 mm^2  1   (figure 3: surface "not visible")
 //   yellow  1.5 mm    2 mm    6 mm^2   2
 //   green   2.0 mm    5 mm    10 mm^2  3
 // Linear and surface limits are figure 3's (its surface figures, given as "mm", are
-// read as mm^2); the punctual limits are figure 3's 0.7 / 1 / 1.5 scaled so that the
+// read as mm^2; red's "not visible" as no stain larger than the largest accepted spot,
+// a 1 mm disc, pi / 4 mm^2, since every defect's area is judged); the punctual limits are figure 3's 0.7 / 1 / 1.5 scaled so that the
 // smallest is the commercial lens's 1 mm. The counts are not in the paper.
 LensGuideline DefaultLensGuideline();
 

@@ -70,7 +70,7 @@ TEST(LensGuidelineTest, WriteReadRoundTrip) {
   testing::TempDir dir;
   LensGuideline guideline = DefaultLensGuideline();
   guideline[LensZone::kRed].max_punctual_mm = 0.1 + 0.2;  // not representable in short decimal
-  guideline[LensZone::kYellow].max_surface_mm2 = 1.0 / 3.0;
+  guideline[LensZone::kRed].max_surface_mm2 = 1.0 / 3.0;
   guideline[LensZone::kGreen].max_count = 7;
   const auto path = dir.path() / "guideline.json";
   WriteLensGuideline(path, guideline);
