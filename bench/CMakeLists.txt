@@ -38,3 +38,8 @@ target_compile_definitions(locate_bench PRIVATE CADINSPECT_BENCH_DIR="${CMAKE_CU
 # Turntable surface inspection (paper 002): per stage for a 360-image sequence, beside the single-shot baseline (docs/BENCHMARKS.md).
 add_executable(turntable_bench turntable_bench.cc)
 target_link_libraries(turntable_bench PRIVATE cadinspect_turntable)
+
+# Headlamp lens inspection (paper 004): planning (GA, greedy, ILP) and per-pose processing beside an OpenCV-only peer (docs/BENCHMARKS.md).
+add_executable(lens_bench lens_bench.cc)
+target_link_libraries(lens_bench PRIVATE cadinspect_lens)
+target_compile_definitions(lens_bench PRIVATE CADINSPECT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")

@@ -1,7 +1,7 @@
 file(GLOB app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(cadinspect ${app_sources})
-target_link_libraries(cadinspect PRIVATE cadinspect_sim cadinspect_inspect_assembly cadinspect_eval cadinspect_report cadinspect_plan cadinspect_inspect_pores cadinspect_locate cadinspect_turntable)
-target_compile_definitions(cadinspect PRIVATE CADINSPECT_VERSION="${PROJECT_VERSION}")
+target_link_libraries(cadinspect PRIVATE cadinspect_sim cadinspect_inspect_assembly cadinspect_eval cadinspect_report cadinspect_plan cadinspect_inspect_pores cadinspect_locate cadinspect_turntable cadinspect_lens)
+target_compile_definitions(cadinspect PRIVATE CADINSPECT_VERSION="${PROJECT_VERSION}" CADINSPECT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 
 if(CADINSPECT_TESTS)
   add_test(NAME cli_test COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/tests/cli_test.sh $<TARGET_FILE:cadinspect>)

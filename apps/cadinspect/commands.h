@@ -22,5 +22,6 @@ Action RegisterPlan(CLI::App& app);
 Action RegisterPores(CLI::App& app);
 Action RegisterLocate(CLI::App& app);
 Action RegisterTurntable(CLI::App& app);
+Action RegisterLens(CLI::App& app);
 
 }  // namespace cadinspect::app

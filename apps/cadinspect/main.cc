@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   add("pores", "Pore inspection of a mesh-screen mold with a robot camera (RoboCam), simulated", cadinspect::app::RegisterPores);
   add("locate", "Locate parts on a table with a 3D then an eye-in-hand 2D camera, simulated (paper 001)", cadinspect::app::RegisterLocate);
   add("turntable", "Surface inspection on a rotating table with a telecentric camera, simulated or recorded (paper 002)", cadinspect::app::RegisterTurntable);
+  add("lens", "Headlamp lens inspection: planned poses, stripe lighting, aspect images, judged by the guideline (paper 004)", cadinspect::app::RegisterLens);
   add("simulate", "Simulate the station: write a dataset folder of a sample or given assembly", cadinspect::app::RegisterSimulate);
   add("inspect", "Inspect a dataset: is every element present and correctly mounted?", cadinspect::app::RegisterInspect);
   add("evaluate", "Score result.json files against truth.json (TP, FP, ..., F-score)", cadinspect::app::RegisterEvaluate);
