@@ -118,7 +118,7 @@ int main(int argc, char** argv) {
     int our_regions = 0, peer_regions = 0;
     const LensSampleKind kinds[] = {LensSampleKind::kClean, LensSampleKind::kBelow, LensSampleKind::kAbove};
     for (int l = 0; l < lenses; ++l) {
-      const auto defects = SampleLensDefects(setup.lens, guideline, kinds[l % 3], 1 + 7919 * l);
+      const auto defects = SampleLensDefects(setup.lens, guideline, kinds[l % 3], LensDefectSeed(1, l));
       for (std::size_t p = 0; p < setups.size(); ++p) {
         t0 = Now();
         const LensPoseImages images = station.Acquire(geometry[p], defects, static_cast<int>(p));

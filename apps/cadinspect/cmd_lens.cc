@@ -20,7 +20,8 @@ namespace cadinspect::app {
 
 Action RegisterLens(CLI::App& app) {
   struct Options {
-    bool simulate = false, write_dataset = false, overwrite = false, no_ilp = false;
+    bool simulate = false, overwrite = false, no_ilp = false;
+    int write_dataset = -1;
     std::vector<std::string> datasets;
     std::string out;
     std::string guideline = std::string(CADINSPECT_DATA_DIR) + "/lens/guideline.json";
@@ -36,7 +37,8 @@ Action RegisterLens(CLI::App& app) {
   app.add_option("--seed", o->simulation.seed, "with --simulate: the defects' seed")->capture_default_str();
   app.add_option("--noise", o->simulation.station.noise_sigma, "with --simulate: sensor noise, grey levels")
       ->capture_default_str();
-  app.add_flag("--write-dataset", o->write_dataset, "with --simulate: also write the first lens as a dataset folder (OUT/dataset/)");
+  app.add_option("--write-dataset", o->write_dataset,
+                 "with --simulate: also write lens number LENS (0 = the first) as a dataset folder, OUT/dataset/lens_LENS");
   app.add_option("--guideline", o->guideline, "the inspection guideline (cadinspect.lens_guideline/1)")->capture_default_str();
   app.add_option("--rules", o->rules, "the fuzzy rules turning the guideline into resolution (cadinspect.lens_rules/1)")
       ->capture_default_str();
@@ -62,7 +64,10 @@ Action RegisterLens(CLI::App& app) {
     if (o->simulate == !o->datasets.empty()) {
       throw InputError("<options>", "--simulate", "expected either --simulate or --dataset");
     }
-    if (!o->simulate && o->write_dataset) throw InputError("<options>", "--write-dataset", "expected with --simulate");
+    if (!o->simulate && o->write_dataset >= 0) throw InputError("<options>", "--write-dataset", "expected with --simulate");
+    if (o->write_dataset >= o->simulation.lenses) {
+      throw InputError("<options>", "--write-dataset", "expected a lens number below --lenses");
+    }
     o->setup.plan.run_ilp = !o->no_ilp;
     o->setup.Check();
     o->simulation.Check();
@@ -97,16 +102,20 @@ Action RegisterLens(CLI::App& app) {
       for (const SimulatedLens& lens : lenses) {
         runs.push_back({lens.name, ToString(lens.kind), lens.result, lens.truth, lens.evaluation});
       }
-      if (o->write_dataset) {
-        LensStation station(setup.lens, setup.sensor, o->simulation.station);  // lens_000's noise
+      if (o->write_dataset >= 0) {
+        // The lens's own noise, as SimulateLenses gave it (simulate.h).
+        const SimulatedLens& lens = lenses[o->write_dataset];
+        LensStationOptions station_options = o->simulation.station;
+        station_options.seed = LensNoiseSeed(o->simulation.station.seed, o->write_dataset);
+        LensStation station(setup.lens, setup.sensor, station_options);
         const std::vector<LensPoseGeometry> geometry = PrepareLensPoses(station, setup);
         std::vector<LensPoseImages> images;
         for (std::size_t p = 0; p < geometry.size(); ++p) {
-          images.push_back(station.Acquire(geometry[p], lenses[0].truth, static_cast<int>(p)));
+          images.push_back(station.Acquire(geometry[p], lens.truth, static_cast<int>(p)));
         }
-        WriteLensDataset(out / "dataset" / lenses[0].name, setup.sensor, o->simulation.station.stripes,
-                         MakeLensPoseSetups(setup, geometry), images, &lenses[0].truth);
-        std::cout << "wrote " << (out / "dataset" / lenses[0].name).string() << "\n";
+        WriteLensDataset(out / "dataset" / lens.name, setup.sensor, o->simulation.station.stripes,
+                         MakeLensPoseSetups(setup, geometry), images, &lens.truth);
+        std::cout << "wrote " << (out / "dataset" / lens.name).string() << "\n";
       }
       WriteJsonFile(out / "result.json", LensRunsToJson(&setup, plan.views, setup.sensor, guideline, runs));
       WriteLensReport(out / "report.html", &setup, plan.views, guideline, runs, "Headlamp lens inspection");

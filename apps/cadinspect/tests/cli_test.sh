@@ -25,7 +25,7 @@ check() {  # check NAME EXPECTED_RC STDERR_PATTERN -- command...
 check version 0 '^cadinspect [0-9]+\.[0-9]+' -- "$bin" version
 check help 0 'simulate' -- "$bin" help
 check help-command 0 '--out' -- "$bin" help render
-for command in info render simulate plan pores locate turntable demo; do
+for command in info render simulate plan pores locate turntable lens demo; do
   check "$command --help" 0 'Usage|OPTIONS|Options' -- "$bin" "$command" --help
 done
 check no-command 2 'Commands|Subcommands|SUBCOMMANDS' -- "$bin"
@@ -131,6 +131,22 @@ check turntable-no-input 2 'simulate' -- "$bin" turntable --out "$work/tt3"
 check turntable-bad-part 2 'scratches, dent, clean' -- "$bin" turntable --simulate --parts bent --out "$work/tt4"
 check turntable-missing-sequence 2 'turntable.json' -- "$bin" turntable --sequence "$work/nope" --out "$work/tt5"
 check turntable-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" turntable --simulate --parts clean --alpha 12 --out "$work/tt"
+# lens: a small lens planned and three simulated lenses (clean, below, above), the third
+# also written as a dataset folder and read back as a recorded lens; bad usage, a bad
+# guideline and a missing dataset are input errors.
+lens_small=(--length 140 --width 70 --population 16 --generations 10)
+check lens-simulate 0 'lens_002 \(above\): reject' -- "$bin" lens --simulate --lenses 3 "${lens_small[@]}" --write-dataset 2 --out "$work/ln"
+cp "$work/out" "$work/ln.log"
+check lens-clean-accepted 0 'lens_000 \(clean\): accept, 0 defect' -- cat "$work/ln.log"
+check lens-format 0 '"cadinspect.lens_result/1"' -- grep '"format"' "$work/ln/result.json"
+check lens-summary 0 '"ilp_bound"' -- grep '"ilp_bound"' "$work/ln/result.json"
+check lens-report 0 'Aspect images' -- grep -o 'Aspect images' "$work/ln/report.html"
+check lens-recorded 0 'lens_002: reject, 1 defect.*1 of 1 true' -- "$bin" lens --dataset "$work/ln/dataset/lens_002" --out "$work/ln2"
+check lens-no-input 2 'simulate' -- "$bin" lens --out "$work/ln3"
+sed 's/"max_linear_mm": 2.0/"max_linear_mm": -2.0/' "$(dirname "$0")/../../../data/lens/guideline.json" > "$work/bad_guideline.json"
+check lens-bad-guideline 2 'bad_guideline.json.*zones.yellow.max_linear_mm' -- "$bin" lens --simulate --guideline "$work/bad_guideline.json" --out "$work/ln4"
+check lens-missing-dataset 2 'lens.json' -- "$bin" lens --dataset "$work/nope" --out "$work/ln5"
+check lens-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" lens --dataset "$work/ln/dataset/lens_002" --out "$work/ln2"
 check pores-export 0 'wrote' -- "$bin" pores --shape flat --width 24 --height 24 --singles 10 --clusters 2 --cluster-size 4 --export "$work/mold" --out "$work/pores5"
 for f in nominal/pores.json nominal/flat.stl printed/pores.json printed/flat.stl; do
   if [ -s "$work/mold/$f" ]; then pass "pores --export wrote $f"; else fail "pores --export did not write $f"; fi

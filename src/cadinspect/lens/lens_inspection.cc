@@ -1,5 +1,7 @@
 #include "cadinspect/lens/lens_inspection.h"
 
+#include <opencv2/imgproc.hpp>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -39,9 +41,11 @@ std::string ToString(LensLighting lighting) {
 
 LensPoseSetup MakeLensPoseSetup(int index, const LensPoseGeometry& geometry,
                                 const std::vector<int>& covered, const std::vector<int>& owner,
-                                const std::vector<LensElement>& elements, const LensSensor& sensor) {
+                                const std::vector<LensElement>& elements, const LensSensor& sensor,
+                                double roi_margin_mm) {
   CADINSPECT_CHECK(owner.size() == elements.size());
   CADINSPECT_CHECK(geometry.element.type() == CV_32SC1);
+  CADINSPECT_CHECK(roi_margin_mm >= 0);
   std::vector<std::uint8_t> is_covered(elements.size(), 0);
   for (int e : covered) is_covered.at(e) = 1;
   LensPoseSetup setup;
@@ -62,6 +66,13 @@ LensPoseSetup MakeLensPoseSetup(int index, const LensPoseGeometry& geometry,
       if (is_covered[e]) setup.roi.at<std::uint8_t>(y, x) = 255;
       if (owner[e] == index) setup.owned.at<std::uint8_t>(y, x) = 255;
     }
+  }
+  const int margin = static_cast<int>(std::ceil(roi_margin_mm / setup.mm_per_px));
+  if (margin > 0) {
+    cv::Mat grown;
+    cv::dilate(setup.roi, grown,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * margin + 1, 2 * margin + 1)));
+    setup.roi = grown & (geometry.element >= 0);
   }
   return setup;
 }

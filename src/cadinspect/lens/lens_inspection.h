@@ -33,12 +33,16 @@
 
 namespace cadinspect {
 
-// The segmentation's defaults for lens images: regions of at least 4 pixels, and a
-// threshold at least 10 grey levels from the background peak.
+// The segmentation's defaults for lens images: regions of at least 4 pixels, a
+// threshold at least 10 grey levels from the background peak, regions measured at half
+// their contrast, and linear when the major axis exceeds 1.6 equivalent diameters (a
+// scratch of length L and width W has sqrt(pi L / 4 W): 1.6 is L > 3.3 W; a disc is 1).
 inline LensSegmentationOptions LensSegmentationDefaults() {
   LensSegmentationOptions options;
   options.min_region_px = 4;
   options.min_contrast = 10;
+  options.half_contrast_sizing = true;
+  options.linear_elongation = 1.6;
   return options;
 }
 
@@ -61,10 +65,14 @@ struct LensPoseSetup {
 };
 
 // From the station's per-pixel geometry, the pose's covered elements (a row of the
-// quality matrix) and the plan's owners.
+// quality matrix) and the plan's owners. The ROI is the covered elements' pixels grown
+// by roi_margin_mm (at the pose's scale) over the lens: a defect owned by this pose but
+// reaching past its covered area is then seen whole, not cut at the ROI's edge (and
+// counted by the other pose as a second, smaller defect).
 LensPoseSetup MakeLensPoseSetup(int index, const LensPoseGeometry& geometry,
                                 const std::vector<int>& covered, const std::vector<int>& owner,
-                                const std::vector<LensElement>& elements, const LensSensor& sensor);
+                                const std::vector<LensElement>& elements, const LensSensor& sensor,
+                                double roi_margin_mm = 5.0);
 
 enum class LensLighting { kStripes, kUniform };
 std::string ToString(LensLighting lighting);

@@ -96,6 +96,13 @@ TEST(LensChainTest, PoseMasksFollowThePlan) {
         ASSERT_FALSE(in_roi);
         continue;
       }
+      const bool covered = std::binary_search(f.setup.covered[0].begin(), f.setup.covered[0].end(), e);
+      if (covered) {
+        ASSERT_TRUE(in_roi) << "a covered element's pixel outside the ROI at " << x << "," << y;
+      }
+      if (is_owned) {
+        ASSERT_EQ(f.setup.plan.owner[e], 0);
+      }
       ASSERT_EQ(setup.zones.at<std::uint8_t>(y, x), static_cast<int>(f.setup.lens.elements[e].zone));
     }
   }
@@ -158,7 +165,7 @@ TEST(LensChainTest, DatasetRoundTripGivesTheSameDecision) {
   ASSERT_EQ(lens.kind, LensSampleKind::kAbove);
   testing::TempDir dir;
   LensStationOptions station_options = f.simulation.station;
-  station_options.seed = f.simulation.station.seed + 104729 * 2;  // as SimulateLenses for lens 2
+  station_options.seed = LensNoiseSeed(f.simulation.station.seed, 2);  // as SimulateLenses
   LensStation station(f.setup.lens, f.setup.sensor, station_options);
   const std::vector<LensPoseGeometry> geometry = PrepareLensPoses(station, f.setup);
   std::vector<LensPoseImages> images;

@@ -476,9 +476,11 @@ void ExpectWellPlaced(const LensModel& lens, const std::vector<SimulatedLensDefe
     EXPECT_NEAR(d.direction_in_lens.norm(), 1.0, 1e-9);
     EXPECT_NEAR(d.direction_in_lens.dot(lens.Normal(d.uv.x(), d.uv.y())), 0.0, 1e-9);
     EXPECT_GE(d.size_mm, 0.3 - 1e-12);
-    if (d.kind == LensDefectKind::kLinear) {
-      EXPECT_GE(d.width_mm, 0.3 - 1e-12);
-      EXPECT_LE(d.width_mm, std::min(0.5, d.size_mm));
+    if (d.kind == LensDefectKind::kLinear) {  // a scratch by its shape: 5 times as long as wide
+      EXPECT_GE(d.width_mm, 0.2 - 1e-12);
+      EXPECT_LE(d.width_mm, std::min(0.5, d.size_mm / 5 + 1e-12));
+    } else {
+      EXPECT_EQ(d.width_mm, d.size_mm);
     }
     for (std::size_t j = 0; j < i; ++j) EXPECT_GE((d.centre_in_lens - defects[j].centre_in_lens).norm(), 15.0);
   }

@@ -58,9 +58,9 @@ std::vector<SimulatedLens> SimulateLenses(const LensSetup& setup, const LensGuid
     std::snprintf(name, sizeof(name), "lens_%03d", i);
     lens.name = name;
     lens.kind = kinds[i % 3];
-    lens.truth = SampleLensDefects(setup.lens, guideline, lens.kind, options.seed + 7919 * i, options.samples);
+    lens.truth = SampleLensDefects(setup.lens, guideline, lens.kind, LensDefectSeed(options.seed, i), options.samples);
     LensStationOptions station_options = options.station;
-    station_options.seed = options.station.seed + 104729 * i;  // each lens its own noise
+    station_options.seed = LensNoiseSeed(options.station.seed, i);
     LensStation lens_station(setup.lens, setup.sensor, station_options);
     LensInspectionOptions inspection = options.inspection;
     inspection.keep_images = !lens.truth.empty() && kept < options.keep_images_lenses;

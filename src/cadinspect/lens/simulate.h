@@ -38,6 +38,15 @@ struct SimulatedLens {
 
 std::string ToString(LensSampleKind kind);
 
+// The station seed of lens i: each lens has its own noise.
+inline std::uint64_t LensNoiseSeed(std::uint64_t station_seed, int lens) {
+  return station_seed + 104729ull * static_cast<std::uint64_t>(lens);
+}
+// The defect seed of lens i.
+inline std::uint64_t LensDefectSeed(std::uint64_t seed, int lens) {
+  return seed + 7919ull * static_cast<std::uint64_t>(lens);
+}
+
 // Prepares every pose of the plan on the station.
 std::vector<LensPoseGeometry> PrepareLensPoses(const LensStation& station, const LensSetup& setup);
 std::vector<LensPoseSetup> MakeLensPoseSetups(const LensSetup& setup,

@@ -25,6 +25,8 @@ constexpr std::uint64_t kRowStride = 1u << 20;  // noise streams: rows per image
 constexpr double kMinSpacingMm = 15.0;       // between sampled defects (edge to edge + sizes)
 constexpr double kMinDefectMm = 0.3;         // smallest sampled size: a few pixels when imaged
 constexpr int kPlacementTries = 2000;
+constexpr double kMinScratchAspect = 5.0;    // length / width of a sampled scratch, at least
+constexpr double kMinScratchWidthMm = 0.2;  // narrower scratches are sampled as spots
 
 // value finite and in [low, high] (strictly above low when open_low).
 void RequireInRange(double value, double low, double high, bool open_low, const char* file,
@@ -146,11 +148,17 @@ std::vector<SimulatedLensDefect> SampleLensDefects(const LensModel& lens,
     } else {
       defect.size_mm = std::max(fraction * limit, kMinDefectMm);
     }
-    // A linear defect is a scratch 0.3-0.5 mm wide, never wider than long (a short one
-    // below a small limit is then nearly a spot, as it would be imaged).
+    // A linear defect is a scratch 0.3-0.5 mm wide and at least five times as long as
+    // wide, so that it is linear by its shape too (the inspection tells the kinds by
+    // shape, and judges each by its own limit); one too short for that at 0.2 mm wide is
+    // a spot instead, of the same size.
     if (defect.kind == LensDefectKind::kLinear) {
-      defect.width_mm = std::min(random.Uniform(0.3, 0.5), defect.size_mm);
-    } else {
+      defect.width_mm = std::min(random.Uniform(0.3, 0.5), defect.size_mm / kMinScratchAspect);
+      if (defect.width_mm < kMinScratchWidthMm) defect.kind = LensDefectKind::kPunctual;
+    }
+    if (defect.kind == LensDefectKind::kPunctual) {
+      const double punctual_limit = LimitOf(limits, LensDefectKind::kPunctual);
+      if (punctual_limit > 0 && limit > 0) defect.size_mm *= punctual_limit / limit;  // same fraction
       defect.width_mm = defect.size_mm;
     }
     defect.zone = zone;

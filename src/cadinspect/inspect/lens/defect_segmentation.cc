@@ -300,17 +300,37 @@ LensDefectResult SegmentDefects(const cv::Mat& aspect_8u, const cv::Mat& roi_mas
       ++result.noise_regions;
       continue;
     }
+    if (options.half_contrast_sizing && result.rosin.found) {
+      // Keep the pixels at least half as far from the background as the region's
+      // extreme: the edge of a defect whose image is blurred or partly covers its
+      // boundary pixels lies at half its contrast, wherever the threshold was.
+      const int background = result.rosin.peak;
+      int extreme = 0;
+      for (const cv::Point& p : pixels[label]) {
+        extreme = std::max(extreme, std::abs(aspect_8u.at<uchar>(p) - background));
+      }
+      std::vector<cv::Point> kept;
+      for (const cv::Point& p : pixels[label]) {
+        if (2 * std::abs(aspect_8u.at<uchar>(p) - background) >= extreme) {
+          kept.push_back(p);
+        } else {
+          labels.at<int>(p) = 0;
+        }
+      }
+      pixels[label] = std::move(kept);
+    }
+    const std::vector<cv::Point>& region = pixels[label];
     LensDefect defect;
-    defect.pixels = area;
-    defect.area_mm2 = area * mm_per_px * mm_per_px;
-    const double feret_px = LargestFeretDistance(pixels[label]) + 1.0;
+    defect.pixels = static_cast<int>(region.size());
+    defect.area_mm2 = defect.pixels * mm_per_px * mm_per_px;
+    const double feret_px = LargestFeretDistance(region) + 1.0;
     defect.major_axis_mm = feret_px * mm_per_px;
     defect.equivalent_diameter_mm = std::sqrt(4.0 * defect.area_mm2 / std::numbers::pi);
     defect.elongation = defect.major_axis_mm / defect.equivalent_diameter_mm;
-    defect.centroid_px = {centroids.at<double>(label, 0), centroids.at<double>(label, 1)};
-    defect.bbox_px = {stats.at<int>(label, cv::CC_STAT_LEFT), stats.at<int>(label, cv::CC_STAT_TOP),
-                      stats.at<int>(label, cv::CC_STAT_WIDTH),
-                      stats.at<int>(label, cv::CC_STAT_HEIGHT)};
+    cv::Point2d sum(0, 0);
+    for (const cv::Point& p : region) sum += cv::Point2d(p.x, p.y);
+    defect.centroid_px = sum / static_cast<double>(region.size());
+    defect.bbox_px = cv::boundingRect(region);
     int zone = 0;
     for (int z = 1; z < kLensZoneCount; ++z) {
       if (zone_votes[label][z] > zone_votes[label][zone]) zone = z;

@@ -95,6 +95,9 @@ struct LensSegmentationOptions {
   double linear_elongation = 3.0;  // major axis / equivalent diameter above it: linear
   int min_contrast = 0;            // with Rosin: the threshold is at least this far from
                                    // the histogram's peak (0: Rosin's alone, the paper)
+  bool half_contrast_sizing = false;  // with Rosin: measure each region on its pixels at
+                                      // least half as far from the peak as its extreme
+                                      // (beyond the paper; false: every thresholded pixel)
 
   void Check() const;  // InputError("<options>", field, ...)
 };
