@@ -117,6 +117,8 @@ LensPoseResult InspectLensPose(const LensPoseSetup& setup, const LensPoseImages&
       found.centre_in_lens = lens_from_cam * point_in_cam;
       found.within_limits = WithinLimits(found.measured, guideline);
       const cv::Rect box = region.bbox_px;
+      found.cut_by_image_edge = box.x <= 0 || box.y <= 0 || box.x + box.width >= image.cols ||
+                                box.y + box.height >= image.rows;
       const int m = options.crop_margin_px;
       const cv::Rect crop = cv::Rect(box.x - m, box.y - m, box.width + 2 * m, box.height + 2 * m) &
                             cv::Rect(0, 0, image.cols, image.rows);
@@ -147,13 +149,30 @@ LensPoseResult InspectLensPose(const LensPoseSetup& setup, const LensPoseImages&
 
 LensInspectionResult JudgeLens(std::vector<LensPoseResult> poses, const LensGuideline& guideline) {
   LensInspectionResult result;
-  std::vector<LensDefect> measured;
+  std::vector<const FoundLensDefect*> all;
   for (const LensPoseResult& pose : poses) {
     result.seconds += pose.seconds;
-    for (const FoundLensDefect& defect : pose.defects) {
-      result.defects.push_back(defect);
-      measured.push_back(defect.measured);
+    for (const FoundLensDefect& defect : pose.defects) all.push_back(&defect);
+  }
+  std::vector<LensDefect> measured;
+  for (const FoundLensDefect* defect : all) {
+    bool part = false;
+    if (defect->cut_by_image_edge) {
+      for (const FoundLensDefect* other : all) {
+        if (other->pose == defect->pose || other->lighting != defect->lighting) continue;
+        const double reach = 0.5 * (defect->measured.major_axis_mm + other->measured.major_axis_mm) + 1.0;
+        if ((other->centre_in_lens - defect->centre_in_lens).norm() > reach) continue;
+        // The other view saw more of it: whole, or cut less (ties to the lower pose).
+        const double a = defect->measured.major_axis_mm, b = other->measured.major_axis_mm;
+        if (!other->cut_by_image_edge || b > a || (b == a && other->pose < defect->pose)) part = true;
+      }
     }
+    if (part) {
+      ++result.duplicates;
+      continue;
+    }
+    result.defects.push_back(*defect);
+    measured.push_back(defect->measured);
   }
   result.poses = std::move(poses);
   result.decision = JudgeDefects(measured, guideline);

@@ -84,6 +84,7 @@ struct FoundLensDefect {
   double mm_per_px = 0;         // the local scale used
   Eigen::Vector3d centre_in_lens = Eigen::Vector3d::Zero();
   bool within_limits = true;    // its own figures within its zone's limits
+  bool cut_by_image_edge = false;  // the region touches the image border
   // For the report: the image it was found in around it, and its pixels there.
   cv::Mat crop;                 // CV_8UC1
   cv::Mat crop_mask;            // CV_8UC1, 255 on the region
@@ -108,10 +109,15 @@ LensPoseResult InspectLensPose(const LensPoseSetup& setup, const LensPoseImages&
 
 struct LensInspectionResult {
   std::vector<LensPoseResult> poses;
-  std::vector<FoundLensDefect> defects;  // all poses'
+  std::vector<FoundLensDefect> defects;  // all poses', less the duplicates
+  int duplicates = 0;  // regions cut by an image border that another pose saw whole
   LensDecision decision;                 // JudgeDefects over them
   double seconds = 0;
 };
+// Gathers the poses' defects and judges them. A region cut by its image's border whose
+// centre lies within half the two major axes plus a millimetre of a defect another pose
+// found in the same lighting is that defect's part: it is dropped (the owned masks
+// count a defect once, except when the owning pose sees only part of it).
 LensInspectionResult JudgeLens(std::vector<LensPoseResult> poses, const LensGuideline& guideline);
 
 // Scoring against a simulated lens's truth. A true defect is found when a found one lies

@@ -251,5 +251,30 @@ TEST(LensChainTest, EvaluationMatchesByPlaceAndLighting) {
   EXPECT_FALSE(EvaluateLens(result, {truth, truth, truth}, guideline).false_reject);  // 3 > 2 in yellow
 }
 
+TEST(LensChainTest, ARegionCutByTheImageEdgeIsDroppedWhenAnotherPoseSawItWhole) {
+  const LensGuideline guideline = DefaultLensGuideline();
+  auto defect = [](int pose, double x, double major, bool cut) {
+    FoundLensDefect d;
+    d.pose = pose;
+    d.centre_in_lens = {x, 0, 0};
+    d.measured.major_axis_mm = major;
+    d.measured.zone = LensZone::kGreen;
+    d.cut_by_image_edge = cut;
+    return d;
+  };
+  std::vector<LensPoseResult> poses(3);
+  for (int p = 0; p < 3; ++p) poses[p].pose = p;
+  poses[0].defects = {defect(0, 0.0, 3.0, false)};             // whole
+  poses[1].defects = {defect(1, 0.8, 1.5, true),               // part of it: dropped
+                      defect(1, 30.0, 1.0, true)};             // cut, alone: kept
+  poses[2].defects = {defect(2, 30.4, 1.0, true)};             // cut as much: the lower pose keeps it
+  const LensInspectionResult result = JudgeLens(poses, guideline);
+  EXPECT_EQ(result.duplicates, 2);
+  ASSERT_EQ(result.defects.size(), 2u);
+  EXPECT_EQ(result.defects[0].pose, 0);
+  EXPECT_EQ(result.defects[1].pose, 1);
+  EXPECT_DOUBLE_EQ(result.defects[1].centre_in_lens.x(), 30.0);
+}
+
 }  // namespace
 }  // namespace cadinspect

@@ -80,6 +80,7 @@ Json DefectJson(const FoundLensDefect& d) {
           {"mm_per_px", d.mm_per_px},
           {"centroid_px", Json::array({d.measured.centroid_px.x, d.measured.centroid_px.y})},
           {"centre_in_lens", Vector(d.centre_in_lens)},
+          {"cut_by_image_edge", d.cut_by_image_edge},
           {"ok", d.within_limits}};
 }
 
@@ -115,6 +116,7 @@ Json RunJson(const LensRun& run) {
                {"kind", run.kind},
                {"decision", r.decision.accepted ? "accept" : "reject"},
                {"violations", violations},
+               {"duplicates", r.duplicates},
                {"defects", defects},
                {"poses", poses},
                {"seconds", r.seconds}};
