@@ -23,6 +23,7 @@
 
 #include "cadinspect/camera/camera.h"
 #include "cadinspect/geometry/rigid3.h"
+#include "cadinspect/testing/testing.h"
 #include "cadinspect/util/error.h"
 
 namespace cadinspect {
@@ -147,21 +148,6 @@ double MaxTranslationError(const TelecentricCalibrationResult& result, const Sce
                                     FoldedPose(scene.cam_from_board[view], scene.camera)));
   }
   return largest;
-}
-
-// Expects `call` to throw InputError with this file and key, its message containing
-// `fragment`.
-void ExpectInputError(const std::function<void()>& call, const std::string& file,
-                      const std::string& key, const std::string& fragment) {
-  try {
-    call();
-    ADD_FAILURE() << "no InputError for key " << key;
-  } catch (const InputError& error) {
-    EXPECT_EQ(error.file(), file);
-    EXPECT_EQ(error.key(), key) << error.what();
-    EXPECT_NE(std::string(error.what()).find(fragment), std::string::npos) << error.what();
-    EXPECT_NE(std::string(error.what()).find(key), std::string::npos) << error.what();
-  }
 }
 
 // ---------------------------------------------------------------------------------
@@ -419,7 +405,7 @@ TEST(TelecentricCalibrationTest, TurntableViewsNeedSquarePixels) {
         Project(table.camera, scene.cam_from_board.back(), BoardCorners()));
     AddNoise(&scene.image_points.back(), kNoisePx, &rng);
   }
-  ExpectInputError(
+  testing::ExpectInputErrorAt(
       [&] { CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight); },
       "<calibration>", "square_pixels", "cannot separate fx from fy");
   TelecentricCalibrationOptions options;
@@ -439,16 +425,16 @@ TEST(TelecentricCalibrationTest, RejectsBadInput) {
     return [=] { CalibrateTelecentric(board, image, width, kHeight, options); };
   };
   const std::string file = "<calibration>";
-  ExpectInputError(calibrate({}, {}), file, "board_points", "at least one view");
+  testing::ExpectInputErrorAt(calibrate({}, {}), file, "board_points", "at least one view");
   {
     auto image = scene.image_points;
     image.pop_back();
-    ExpectInputError(calibrate(scene.board_points, image), file, "image_points", "(4)");
+    testing::ExpectInputErrorAt(calibrate(scene.board_points, image), file, "image_points", "(4)");
   }
   {
     auto image = scene.image_points;
     image[2].pop_back();
-    ExpectInputError(calibrate(scene.board_points, image), file, "image_points[2]",
+    testing::ExpectInputErrorAt(calibrate(scene.board_points, image), file, "image_points[2]",
                      "expected as many points as board_points[2] (63)");
   }
   {
@@ -456,54 +442,54 @@ TEST(TelecentricCalibrationTest, RejectsBadInput) {
     auto image = scene.image_points;
     board[1].resize(3);
     image[1].resize(3);
-    ExpectInputError(calibrate(board, image), file, "board_points[1]", "at least 4 points");
+    testing::ExpectInputErrorAt(calibrate(board, image), file, "board_points[1]", "at least 4 points");
   }
   {
     auto board = scene.board_points;
     board[0][5].z() = 0.3;
-    ExpectInputError(calibrate(board, scene.image_points), file, "board_points[0]", "planar");
+    testing::ExpectInputErrorAt(calibrate(board, scene.image_points), file, "board_points[0]", "planar");
   }
   {
     auto board = scene.board_points;
     for (size_t i = 0; i < board[3].size(); ++i) board[3][i] = Eigen::Vector3d(i, 2.0 * i, 0);
-    ExpectInputError(calibrate(board, scene.image_points), file, "board_points[3]", "one line");
+    testing::ExpectInputErrorAt(calibrate(board, scene.image_points), file, "board_points[3]", "one line");
   }
   {
     auto image = scene.image_points;
     for (size_t i = 0; i < image[0].size(); ++i) image[0][i].y() = 100 + 0.5 * image[0][i].x();
-    ExpectInputError(calibrate(scene.board_points, image), file, "image_points[0]", "edge-on");
+    testing::ExpectInputErrorAt(calibrate(scene.board_points, image), file, "image_points[0]", "edge-on");
   }
   {
     auto image = scene.image_points;
     image[3][7].x() = std::numeric_limits<double>::quiet_NaN();
-    ExpectInputError(calibrate(scene.board_points, image), file, "image_points[3]", "finite");
+    testing::ExpectInputErrorAt(calibrate(scene.board_points, image), file, "image_points[3]", "finite");
   }
   {
     auto board = scene.board_points;
     board[2][1].y() = std::numeric_limits<double>::infinity();
-    ExpectInputError(calibrate(board, scene.image_points), file, "board_points[2]", "finite");
+    testing::ExpectInputErrorAt(calibrate(board, scene.image_points), file, "board_points[2]", "finite");
   }
-  ExpectInputError(calibrate(scene.board_points, scene.image_points, {}, 0), file, "width", "> 0");
+  testing::ExpectInputErrorAt(calibrate(scene.board_points, scene.image_points, {}, 0), file, "width", "> 0");
   // Options.
   TelecentricCalibrationOptions options;
   options.pixel_size_mm = 0;
-  ExpectInputError(calibrate(scene.board_points, scene.image_points, options), "<options>",
+  testing::ExpectInputErrorAt(calibrate(scene.board_points, scene.image_points, options), "<options>",
                    "pixel_size_mm", "> 0");
   options = {};
   options.tolerance = -1;
-  ExpectInputError(calibrate(scene.board_points, scene.image_points, options), "<options>",
+  testing::ExpectInputErrorAt(calibrate(scene.board_points, scene.image_points, options), "<options>",
                    "tolerance", "> 0");
   options = {};
   options.function_tolerance = 1;
-  ExpectInputError(calibrate(scene.board_points, scene.image_points, options), "<options>",
+  testing::ExpectInputErrorAt(calibrate(scene.board_points, scene.image_points, options), "<options>",
                    "function_tolerance", "[0, 1)");
   options = {};
   options.max_iterations = -1;
-  ExpectInputError(calibrate(scene.board_points, scene.image_points, options), "<options>",
+  testing::ExpectInputErrorAt(calibrate(scene.board_points, scene.image_points, options), "<options>",
                    "max_iterations", ">= 0");
   options = {};
   options.facing_hint = Eigen::Vector2d::Zero();
-  ExpectInputError(calibrate(scene.board_points, scene.image_points, options), "<options>",
+  testing::ExpectInputErrorAt(calibrate(scene.board_points, scene.image_points, options), "<options>",
                    "facing_hint", "non-zero");
   // Every view frontal: with separate fx, fy the split is undetermined.
   {
@@ -515,7 +501,7 @@ TEST(TelecentricCalibrationTest, RejectsBadInput) {
       frontal.board_points.push_back(BoardCorners());
       frontal.image_points.push_back(Project(frontal.camera, pose, BoardCorners()));
     }
-    ExpectInputError(calibrate(frontal.board_points, frontal.image_points), file, "square_pixels",
+    testing::ExpectInputErrorAt(calibrate(frontal.board_points, frontal.image_points), file, "square_pixels",
                      "cannot separate");
   }
   // A caller's bug in the helper is a failed check, not an InputError.
@@ -683,20 +669,20 @@ TEST(TableCentreTest, RejectsBadInput) {
   std::mt19937 rng(28);
   auto tracks = table.Tracks(20, 1.0, kNoisePx, &rng);
   tracks[2][4].y() = std::numeric_limits<double>::quiet_NaN();
-  ExpectInputError([&] { FitTableCentre(tracks); }, "<table centre>", "tracks[2]", "finite");
+  testing::ExpectInputErrorAt([&] { FitTableCentre(tracks); }, "<table centre>", "tracks[2]", "finite");
   TableCentreOptions options;
   options.min_points_per_corner = 4;
-  ExpectInputError([&] { FitTableCentre({}, options); }, "<options>", "min_points_per_corner",
+  testing::ExpectInputErrorAt([&] { FitTableCentre({}, options); }, "<options>", "min_points_per_corner",
                    ">= 5");
   options = {};
   options.outlier_mads = 0;
-  ExpectInputError([&] { FitTableCentre({}, options); }, "<options>", "outlier_mads", "> 0");
+  testing::ExpectInputErrorAt([&] { FitTableCentre({}, options); }, "<options>", "outlier_mads", "> 0");
   // Seen edge-on: the camera ray runs along the table plane.
   const Rigid3 edge_on(Eigen::AngleAxisd(Radians(90), Eigen::Vector3d::UnitX()).toRotationMatrix(),
                        Eigen::Vector3d(0, 0, kStandoffMm));
-  ExpectInputError([&] { TableCentreOnPlane(table.camera, edge_on, Eigen::Vector2d(600, 500)); },
+  testing::ExpectInputErrorAt([&] { TableCentreOnPlane(table.camera, edge_on, Eigen::Vector2d(600, 500)); },
                    "<table centre>", "cam_from_table", "edge-on");
-  ExpectInputError(
+  testing::ExpectInputErrorAt(
       [&] {
         TableCentreOnPlane(table.camera, table.CamFromBoard(0),
                            Eigen::Vector2d(std::numeric_limits<double>::infinity(), 0));

@@ -68,6 +68,17 @@ std::vector<SimulatedLensDefect> ReadTruth(const std::filesystem::path& path) {
   return defects;
 }
 
+// Runs an options struct's Check, its InputError re-thrown naming the file and the key
+// under `prefix` ("stripes.shift_px").
+template <typename F>
+void CheckAt(const std::filesystem::path& file, const std::string& prefix, F&& check) {
+  try {
+    check();
+  } catch (const InputError& e) {
+    throw InputError(file.string(), prefix + e.key(), e.expected());
+  }
+}
+
 }  // namespace
 
 Json LensDefectsToJson(const std::vector<SimulatedLensDefect>& defects) {
@@ -145,20 +156,12 @@ LensDataset ReadLensDataset(const std::filesystem::path& folder) {
   dataset.sensor.height = sensor["height"].AsInt();
   dataset.sensor.pixel_mm = sensor["pixel_mm"].AsFiniteDouble();
   dataset.sensor.focal_mm = sensor["focal_mm"].AsFiniteDouble();
-  try {
-    dataset.sensor.Check();
-  } catch (const InputError& e) {
-    throw InputError(path.string(), "sensor." + e.key(), e.expected());
-  }
+  CheckAt(path, "sensor.", [&] { dataset.sensor.Check(); });
   const JsonNode stripes = root["stripes"];
   dataset.stripes.white_px = stripes["white_px"].AsInt();
   dataset.stripes.period_px = stripes["period_px"].AsInt();
   dataset.stripes.shift_px = stripes["shift_px"].AsInt();
-  try {
-    dataset.stripes.Check();
-  } catch (const InputError& e) {
-    throw InputError(path.string(), "stripes." + e.key(), e.expected());
-  }
+  CheckAt(path, "stripes.", [&] { dataset.stripes.Check(); });
   const JsonNode poses = root["poses"];
   if (poses.Size() == 0) poses.Fail("expected at least one pose");
   for (std::size_t p = 0; p < poses.Size(); ++p) {

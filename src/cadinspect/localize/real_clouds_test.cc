@@ -80,7 +80,9 @@ TEST(RealCloudsTest, MugSceneTablePlaneRemovedAndTheMugIsTheLargestCluster) {
   EXPECT_GT(height, 60.0);
   EXPECT_LT(height, 160.0);
   EXPECT_LT(std::max(size.x(), size.y()), 180.0);
-  if (clusters.size() > 1) EXPECT_GT(clusters[0].size(), 3 * clusters[1].size());
+  if (clusters.size() > 1) {
+    EXPECT_GT(clusters[0].size(), 3 * clusters[1].size());
+  }
 }
 
 TEST(RealCloudsTest, MilkCartonModelFoundInItsScene) {

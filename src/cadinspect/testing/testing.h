@@ -4,12 +4,41 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <functional>
 #include <stdexcept>
 #include <string>
 #include <unistd.h>
 #include <cstdlib>
 
+#include "cadinspect/util/error.h"
+
 namespace cadinspect::testing {
+
+// Expects `call` to throw an InputError whose key is `key`.
+inline void ExpectInputErrorKey(const std::function<void()>& call, const std::string& key) {
+  try {
+    call();
+    ADD_FAILURE() << "no InputError for " << key;
+  } catch (const InputError& error) {
+    EXPECT_EQ(error.key(), key) << error.what();
+  }
+}
+
+// Expects `call` to throw an InputError naming `file` and `key`, saying what was expected,
+// its message containing the key and, when given, `fragment`.
+inline void ExpectInputErrorAt(const std::function<void()>& call, const std::string& file,
+                               const std::string& key, const std::string& fragment = "") {
+  try {
+    call();
+    ADD_FAILURE() << "no InputError for key " << key;
+  } catch (const InputError& error) {
+    EXPECT_EQ(error.file(), file);
+    EXPECT_EQ(error.key(), key) << error.what();
+    EXPECT_FALSE(error.expected().empty());
+    EXPECT_NE(std::string(error.what()).find(key), std::string::npos) << error.what();
+    EXPECT_NE(std::string(error.what()).find(fragment), std::string::npos) << error.what();
+  }
+}
 
 // ../shared next to the repository (CADINSPECT_SHARED_DIR at configure time), or the
 // folder named by the environment variable CADINSPECT_SHARED_DIR.

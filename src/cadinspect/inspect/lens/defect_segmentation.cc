@@ -99,14 +99,6 @@ void CheckMask(const cv::Mat& mask, const cv::Mat& image, const char* file, cons
   }
 }
 
-void CheckLimit(double value, int zone, const char* field) {
-  if (!(value >= 0 && std::isfinite(value))) {
-    std::ostringstream key;
-    key << "zones[" << zone << "]." << field;
-    throw InputError("<guideline>", key.str(), "expected a finite value >= 0");
-  }
-}
-
 bool Exceeds(double value, double limit) { return value > limit * (1 + 1e-9) + 1e-12; }
 
 }  // namespace
@@ -351,16 +343,7 @@ LensDefectResult SegmentDefects(const cv::Mat& aspect_8u, const cv::Mat& roi_mas
 
 LensDecision JudgeDefects(const std::vector<LensDefect>& defects,
                           const LensGuideline& guideline) {
-  for (int z = 0; z < kLensZoneCount; ++z) {
-    const ZoneLimits& limits = guideline.zones[z];
-    CheckLimit(limits.max_punctual_mm, z, "max_punctual_mm");
-    CheckLimit(limits.max_linear_mm, z, "max_linear_mm");
-    CheckLimit(limits.max_surface_mm2, z, "max_surface_mm2");
-    if (limits.max_count < 0) {
-      throw InputError("<guideline>", "zones[" + std::to_string(z) + "].max_count",
-                       "expected >= 0");
-    }
-  }
+  CheckLensGuideline(guideline);
   LensDecision decision;
   auto violate = [&](int index, LensZone zone, const char* limit, double value,
                      double limit_value, const std::string& what) {

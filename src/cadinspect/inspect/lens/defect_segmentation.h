@@ -159,8 +159,8 @@ struct LensDecision {
 
 // A figure rejects when it exceeds its limit by more than 1e-9 relative (round-off of
 // pixels * mm_per_px^2: a figure at the limit is accepted); a zone rejects when it holds
-// more defects than max_count. Throws InputError("<guideline>", "zones[i].field", ...) for
-// a negative or non-finite limit.
+// more defects than max_count. The guideline is checked first (CheckLensGuideline:
+// InputError("<guideline>", "zones.red.max_linear_mm", ...)).
 LensDecision JudgeDefects(const std::vector<LensDefect>& defects,
                           const LensGuideline& guideline);
 

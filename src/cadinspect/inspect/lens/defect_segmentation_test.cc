@@ -339,10 +339,10 @@ TEST(LensDefectSegmentation, BadInputsNameTheKey) {
   EXPECT_EQ(key_of([&] { SegmentDefects(a, {}, z, 0.1, o); }), "linear_elongation");
   LensGuideline g;
   g.zones[1].max_linear_mm = -1;
-  EXPECT_EQ(key_of([&] { JudgeDefects({}, g); }), "zones[1].max_linear_mm");
+  EXPECT_EQ(key_of([&] { JudgeDefects({}, g); }), "zones.yellow.max_linear_mm");
   g = {};
   g.zones[2].max_count = -1;
-  EXPECT_EQ(key_of([&] { JudgeDefects({}, g); }), "zones[2].max_count");
+  EXPECT_EQ(key_of([&] { JudgeDefects({}, g); }), "zones.green.max_count");
 }
 
 // ---------------------------------------------------------------------------------

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "cadinspect/testing/testing.h"
 #include "cadinspect/util/error.h"
 
 namespace cadinspect {
@@ -77,15 +78,6 @@ ViewPose Above(const LensPlanningModel& model, double h) { return model.Decode({
 const LensSensor kSensor;
 double MmPerPx(double h) { return h * kSensor.pixel_mm / kSensor.focal_mm; }
 
-void ExpectInputErrorKey(const std::function<void()>& f, const std::string& key) {
-  try {
-    f();
-    ADD_FAILURE() << "no InputError for " << key;
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.key(), key) << e.what();
-  }
-}
-
 TEST(LensSensorTest, CameraAndViewArea) {
   const Camera camera = kSensor.MakeCamera();
   EXPECT_DOUBLE_EQ(camera.fx(), 25.0 / 0.00465);
@@ -101,38 +93,38 @@ TEST(LensSensorTest, CameraAndViewArea) {
 TEST(LensSensorTest, BadOptionsNameTheField) {
   LensSensor s;
   s.width = 0;
-  ExpectInputErrorKey([&] { s.Check(); }, "width");
+  testing::ExpectInputErrorKey([&] { s.Check(); }, "width");
   s = {};
   s.pixel_mm = -1;
-  ExpectInputErrorKey([&] { s.Check(); }, "pixel_mm");
+  testing::ExpectInputErrorKey([&] { s.Check(); }, "pixel_mm");
   s = {};
   s.max_distance_mm = 100;
-  ExpectInputErrorKey([&] { s.Check(); }, "max_distance_mm");
+  testing::ExpectInputErrorKey([&] { s.Check(); }, "max_distance_mm");
   ConstraintOptions o;
   o.max_view_angle_deg = 95;
-  ExpectInputErrorKey([&] { o.Check(); }, "max_view_angle_deg");
+  testing::ExpectInputErrorKey([&] { o.Check(); }, "max_view_angle_deg");
   o = {};
   o.visibility_epsilon_mm = -1;
-  ExpectInputErrorKey([&] { o.Check(); }, "visibility_epsilon_mm");
+  testing::ExpectInputErrorKey([&] { o.Check(); }, "visibility_epsilon_mm");
   o = {};
   o.fov_margin_px = 400;  // more than half of 778
-  ExpectInputErrorKey([&] { PlateModel(false, 0.2, o); }, "fov_margin_px");
+  testing::ExpectInputErrorKey([&] { PlateModel(false, 0.2, o); }, "fov_margin_px");
   const std::vector<LensElement> elements = PlateElements();
-  ExpectInputErrorKey([&] { LensPlanningModel(PlateMesh(false), elements, {0.2}, kSensor); },
+  testing::ExpectInputErrorKey([&] { LensPlanningModel(PlateMesh(false), elements, {0.2}, kSensor); },
                       "required_mm_per_px");
   std::vector<double> required(elements.size(), 0.2);
   required[3] = 0;
-  ExpectInputErrorKey([&] { LensPlanningModel(PlateMesh(false), elements, required, kSensor); },
+  testing::ExpectInputErrorKey([&] { LensPlanningModel(PlateMesh(false), elements, required, kSensor); },
                       "required_mm_per_px[3]");
-  ExpectInputErrorKey(
+  testing::ExpectInputErrorKey(
       [&] {
         LensPlanningModel(nullptr, elements, std::vector<double>(elements.size(), 0.2), kSensor);
       },
       "lens_mesh");
-  ExpectInputErrorKey([&] { LensPlanningModel(PlateMesh(false), {}, {}, kSensor); }, "elements");
+  testing::ExpectInputErrorKey([&] { LensPlanningModel(PlateMesh(false), {}, {}, kSensor); }, "elements");
   s = {};
   s.focal_mm = 0;
-  ExpectInputErrorKey([&] { PlateModel(false, 0.2, {}, s); }, "focal_mm");
+  testing::ExpectInputErrorKey([&] { PlateModel(false, 0.2, {}, s); }, "focal_mm");
 }
 
 TEST(LensPlanningModelTest, AreaAndNearestElement) {

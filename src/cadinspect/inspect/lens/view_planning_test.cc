@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "cadinspect/testing/testing.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/parallel.h"
 
@@ -102,15 +103,6 @@ std::vector<Viewpoint> Viewpoints(const std::vector<ViewPose>& views) {
   return out;
 }
 
-void ExpectInputErrorKey(const std::function<void()>& f, const std::string& key) {
-  try {
-    f();
-    ADD_FAILURE() << "no InputError for " << key;
-  } catch (const InputError& e) {
-    EXPECT_EQ(e.key(), key) << e.what();
-  }
-}
-
 // A flat 200 x 100 mm plate (area 20000 mm^2) for the hand cases.
 LensPlanningModel Plate(double required, const LensSensor& sensor = {}) {
   const TestLens lens =
@@ -140,28 +132,28 @@ TEST(ViewPlanningTest, MaxViewpointsEq5HandCase) {
 TEST(ViewPlanningTest, BadOptionsNameTheField) {
   GeneticOptions g;
   g.population = 1;
-  ExpectInputErrorKey([&] { g.Check(); }, "population");
+  testing::ExpectInputErrorKey([&] { g.Check(); }, "population");
   g = {};
   g.mutation_rate = 2;
-  ExpectInputErrorKey([&] { g.Check(); }, "mutation_rate");
+  testing::ExpectInputErrorKey([&] { g.Check(); }, "mutation_rate");
   g = {};
   g.elite = 60;
-  ExpectInputErrorKey([&] { g.Check(); }, "elite");
+  testing::ExpectInputErrorKey([&] { g.Check(); }, "elite");
   g = {};
   g.w1 = -1;
-  ExpectInputErrorKey([&] { g.Check(); }, "w1");
+  testing::ExpectInputErrorKey([&] { g.Check(); }, "w1");
   LensCandidateOptions c;
   c.candidate_depths = {};
-  ExpectInputErrorKey([&] { c.Check(); }, "candidate_depths");
+  testing::ExpectInputErrorKey([&] { c.Check(); }, "candidate_depths");
   c = {};
   c.candidate_spacing_mm = 0;
-  ExpectInputErrorKey([&] { c.Check(); }, "candidate_spacing_mm");
+  testing::ExpectInputErrorKey([&] { c.Check(); }, "candidate_spacing_mm");
   c = {};
   c.candidate_rotations = 0;
-  ExpectInputErrorKey([&] { c.Check(); }, "candidate_rotations");
+  testing::ExpectInputErrorKey([&] { c.Check(); }, "candidate_rotations");
   LensPlanOptions p;
   p.genetic.tournament = 0;
-  ExpectInputErrorKey([&] { p.Check(); }, "tournament");
+  testing::ExpectInputErrorKey([&] { p.Check(); }, "tournament");
 }
 
 TEST(ViewPlanningTest, PlanCoversTheSmallLens) {

@@ -20,6 +20,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include "cadinspect/sim/random.h"
+#include "cadinspect/testing/testing.h"
 #include "cadinspect/util/error.h"
 
 namespace cadinspect {
@@ -43,18 +44,6 @@ cv::Mat Cosine(int frames, int k, double amplitude, double offset, double phase 
         static_cast<float>(amplitude * std::cos(2 * kPi * k * t / frames + phase) + offset);
   }
   return row;
-}
-
-void ExpectInputError(const std::function<void()>& call, const std::string& file,
-                      const std::string& key) {
-  try {
-    call();
-    ADD_FAILURE() << "no InputError for key " << key;
-  } catch (const InputError& error) {
-    EXPECT_EQ(error.file(), file);
-    EXPECT_EQ(error.key(), key) << error.what();
-    EXPECT_FALSE(error.expected().empty());
-  }
 }
 
 // A synthetic surface seen over the whole turn: every point shares the shading of a flat
@@ -492,24 +481,24 @@ TEST(DiscriminationTest, BadOptionsThrowInputError) {
     };
   };
   const std::string file = "<options>";
-  ExpectInputError(with([](auto& o) { o.sigma_frames = -1; }), file, "sigma_frames");
-  ExpectInputError(with([](auto& o) { o.sigma_frames = std::nan(""); }), file, "sigma_frames");
-  ExpectInputError(with([](auto& o) { o.radius_sigmas = 0; }), file, "radius_sigmas");
-  ExpectInputError(with([](auto& o) { o.max_harmonic = -1; }), file, "max_harmonic");
-  ExpectInputError(with([](auto& o) { o.variance_fraction = 0; }), file, "variance_fraction");
-  ExpectInputError(with([](auto& o) { o.variance_fraction = 1.5; }), file, "variance_fraction");
-  ExpectInputError(with([](auto& o) { o.max_components = -2; }), file, "max_components");
-  ExpectInputError(with([](auto& o) { o.centroid = static_cast<SurfaceCentroid>(7); }), file,
+  testing::ExpectInputErrorAt(with([](auto& o) { o.sigma_frames = -1; }), file, "sigma_frames");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.sigma_frames = std::nan(""); }), file, "sigma_frames");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.radius_sigmas = 0; }), file, "radius_sigmas");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.max_harmonic = -1; }), file, "max_harmonic");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.variance_fraction = 0; }), file, "variance_fraction");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.variance_fraction = 1.5; }), file, "variance_fraction");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.max_components = -2; }), file, "max_components");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.centroid = static_cast<SurfaceCentroid>(7); }), file,
                    "centroid");
-  ExpectInputError(with([](auto& o) { o.trim_fraction = 0.5; }), file, "trim_fraction");
-  ExpectInputError(with([](auto& o) { o.lambda = std::nan(""); }), file, "lambda");
-  ExpectInputError(with([](auto& o) { o.lambda_mads = 0; }), file, "lambda_mads");
-  ExpectInputError(with([](auto& o) { o.min_frames = 1; }), file, "min_frames");
-  ExpectInputError(with([](auto& o) { o.min_inspected_points = 1; }), file, "min_inspected_points");
-  ExpectInputError([] { TransitionFeatures(cv::Mat(3, 10, CV_8U, cv::Scalar(0)), true); },
+  testing::ExpectInputErrorAt(with([](auto& o) { o.trim_fraction = 0.5; }), file, "trim_fraction");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.lambda = std::nan(""); }), file, "lambda");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.lambda_mads = 0; }), file, "lambda_mads");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.min_frames = 1; }), file, "min_frames");
+  testing::ExpectInputErrorAt(with([](auto& o) { o.min_inspected_points = 1; }), file, "min_inspected_points");
+  testing::ExpectInputErrorAt([] { TransitionFeatures(cv::Mat(3, 10, CV_8U, cv::Scalar(0)), true); },
                    "<transitions>", "type");
-  ExpectInputError([] { TransitionFeatures(cv::Mat(), true); }, "<transitions>", "size");
-  ExpectInputError(
+  testing::ExpectInputErrorAt([] { TransitionFeatures(cv::Mat(), true); }, "<transitions>", "size");
+  testing::ExpectInputErrorAt(
       [] {
         PrecisionRecallOverLambda({1.0, 2.0}, {true}, {1.0});
       },

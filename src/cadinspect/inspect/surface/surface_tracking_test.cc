@@ -30,6 +30,7 @@
 #include "cadinspect/render/raycaster.h"
 #include "cadinspect/render/renderer.h"
 #include "cadinspect/sim/turntable.h"
+#include "cadinspect/testing/testing.h"
 #include "cadinspect/util/error.h"
 
 namespace cadinspect {
@@ -88,16 +89,6 @@ std::unique_ptr<Raycaster> PartRaycaster() {
   part.mesh = std::make_shared<const Mesh>(TurntablePart());
   assembly.AddPart(std::move(part));
   return std::make_unique<Raycaster>(assembly);
-}
-
-// Expects `call` to throw an InputError naming `key`.
-void ExpectInputError(const std::function<void()>& call, const std::string& key) {
-  try {
-    call();
-    ADD_FAILURE() << "no InputError for " << key;
-  } catch (const InputError& error) {
-    EXPECT_EQ(error.key(), key) << error.what();
-  }
 }
 
 // --- grid -----------------------------------------------------------------------
@@ -548,11 +539,11 @@ TEST(Tracking, BadOptionsNameTheField) {
       MakeSurfaceGrid(TurntablePart(), options);
     };
   };
-  ExpectInputError(grid_with([](auto& o) { o.spacing_mm = 0; }), "spacing_mm");
-  ExpectInputError(grid_with([](auto& o) { o.spacing_mm = std::nan(""); }), "spacing_mm");
-  ExpectInputError(grid_with([](auto& o) { o.edge_margin_mm = -0.1; }), "edge_margin_mm");
-  ExpectInputError(grid_with([](auto& o) { o.max_angle_deg = 200; }), "max_angle_deg");
-  ExpectInputError(grid_with([](auto& o) { o.min_area_mm2 = -1; }), "min_area_mm2");
+  testing::ExpectInputErrorKey(grid_with([](auto& o) { o.spacing_mm = 0; }), "spacing_mm");
+  testing::ExpectInputErrorKey(grid_with([](auto& o) { o.spacing_mm = std::nan(""); }), "spacing_mm");
+  testing::ExpectInputErrorKey(grid_with([](auto& o) { o.edge_margin_mm = -0.1; }), "edge_margin_mm");
+  testing::ExpectInputErrorKey(grid_with([](auto& o) { o.max_angle_deg = 200; }), "max_angle_deg");
+  testing::ExpectInputErrorKey(grid_with([](auto& o) { o.min_area_mm2 = -1; }), "min_area_mm2");
 
   const SurfaceGrid& grid = DefaultGrid();
   const Camera camera = TurntableCamera();
@@ -563,26 +554,26 @@ TEST(Tracking, BadOptionsNameTheField) {
       TransitionTracker tracker(grid, TurntablePart(), camera, 3, options);
     };
   };
-  ExpectInputError(tracker_with([](auto& o) { o.min_facing_cos = 1.0; }), "min_facing_cos");
-  ExpectInputError(tracker_with([](auto& o) { o.min_facing_cos = -0.1; }), "min_facing_cos");
-  ExpectInputError(tracker_with([](auto& o) { o.occlusion_bias_mm = 0; }), "occlusion_bias_mm");
-  ExpectInputError([&] { TransitionTracker tracker(grid, TurntablePart(), camera, 0); }, "frames");
-  ExpectInputError([&] { TransitionTracker tracker(grid, TurntablePart(), Camera(), 3); }, "camera");
+  testing::ExpectInputErrorKey(tracker_with([](auto& o) { o.min_facing_cos = 1.0; }), "min_facing_cos");
+  testing::ExpectInputErrorKey(tracker_with([](auto& o) { o.min_facing_cos = -0.1; }), "min_facing_cos");
+  testing::ExpectInputErrorKey(tracker_with([](auto& o) { o.occlusion_bias_mm = 0; }), "occlusion_bias_mm");
+  testing::ExpectInputErrorKey([&] { TransitionTracker tracker(grid, TurntablePart(), camera, 0); }, "frames");
+  testing::ExpectInputErrorKey([&] { TransitionTracker tracker(grid, TurntablePart(), Camera(), 3); }, "camera");
 
   TransitionTracker tracker(grid, TurntablePart(), camera, 3);
   const cv::Mat good(kHeight, kWidth, CV_8U, cv::Scalar(1));
-  ExpectInputError([&] { tracker.AddFrame(3, good, CamFromPart(0)); }, "frame");
-  ExpectInputError([&] { tracker.AddFrame(-1, good, CamFromPart(0)); }, "frame");
-  ExpectInputError([&] { tracker.AddFrame(0, cv::Mat(kHeight, kWidth / 2, CV_8U), CamFromPart(0)); },
+  testing::ExpectInputErrorKey([&] { tracker.AddFrame(3, good, CamFromPart(0)); }, "frame");
+  testing::ExpectInputErrorKey([&] { tracker.AddFrame(-1, good, CamFromPart(0)); }, "frame");
+  testing::ExpectInputErrorKey([&] { tracker.AddFrame(0, cv::Mat(kHeight, kWidth / 2, CV_8U), CamFromPart(0)); },
                    "image");
-  ExpectInputError([&] { tracker.AddFrame(0, cv::Mat(kHeight, kWidth, CV_8UC3), CamFromPart(0)); },
+  testing::ExpectInputErrorKey([&] { tracker.AddFrame(0, cv::Mat(kHeight, kWidth, CV_8UC3), CamFromPart(0)); },
                    "image");
-  ExpectInputError([&] { tracker.AddFrame(0, cv::Mat(kHeight, kWidth, CV_16U), CamFromPart(0)); },
+  testing::ExpectInputErrorKey([&] { tracker.AddFrame(0, cv::Mat(kHeight, kWidth, CV_16U), CamFromPart(0)); },
                    "image");
   EXPECT_EQ(tracker.frames_added(), 0);
 
-  ExpectInputError([&] { ClusterPoints(grid, std::vector<std::uint8_t>(3, 0), 1); }, "flagged");
-  ExpectInputError(
+  testing::ExpectInputErrorKey([&] { ClusterPoints(grid, std::vector<std::uint8_t>(3, 0), 1); }, "flagged");
+  testing::ExpectInputErrorKey(
       [&] { ClusterPoints(grid, std::vector<std::uint8_t>(grid.points.size(), 0), 0); },
       "min_points");
 }
