@@ -95,6 +95,7 @@ int main(int argc, char** argv) {
     const LensGuideline guideline = DefaultLensGuideline();
     const FuzzyResolutionSystem rules = ReadFuzzyRules(std::string(CADINSPECT_DATA_DIR) + "/lens/resolution_rules.json");
     const LensSetupOptions options;
+    double t0 = 0;
     const LensSetup setup = PlanLens(options, guideline, rules);
     const LensPlan& plan = setup.plan;
     std::printf("lens %.0f x %.0f mm, %zu elements, N = %d control genes, %d candidates\n",
@@ -107,10 +108,31 @@ int main(int argc, char** argv) {
     std::printf("greedy        %5d   %7.2f\n", plan.greedy_views, plan.greedy_seconds);
     std::printf("ILP (GLPK)    %5d   %7.2f  (%s)\n", plan.ilp_views, plan.ilp_seconds, plan.ilp_status.c_str());
     std::printf("uncovered elements: %zu; whole setup %.2f s\n", plan.uncovered.size(), setup.seconds);
+    {
+      // For context: the ILP over the candidate grid alone, without the GA's views (the
+      // plan's bound includes them, so this says what the continuous poses gained).
+      const QualityMatrix q = BuildQualityMatrix(*setup.model, CandidateViews(*setup.model, options.plan.candidates));
+      CoverProblem problem;
+      problem.views = static_cast<int>(q.rows.size());
+      problem.elements = q.elements;
+      problem.demand.assign(q.elements, 0);
+      for (const std::vector<int>& row : q.rows) {
+        problem.serves.emplace_back();
+        for (int e : row) {
+          problem.serves.back().emplace_back(e, 1.0);
+          problem.demand[e] = 1;
+        }
+      }
+      t0 = Now();
+      const auto ilp = IlpCover(problem, options.plan.ilp);
+      std::printf("ILP over the candidates alone: %d views (%s), %.2f s\n",
+                  ilp && ilp->complete ? static_cast<int>(ilp->views.size()) : -1,
+                  ilp ? ilp->status.c_str() : "not solved", Now() - t0);
+    }
 
     LensSimulationOptions simulation;
     LensStation station(setup.lens, setup.sensor, simulation.station);
-    double t0 = Now();
+    t0 = Now();
     const std::vector<LensPoseGeometry> geometry = PrepareLensPoses(station, setup);
     const double prepare = (Now() - t0) / geometry.size();
     const std::vector<LensPoseSetup> setups = MakeLensPoseSetups(setup, geometry);
