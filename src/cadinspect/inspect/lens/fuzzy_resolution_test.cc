@@ -62,9 +62,9 @@ void ExpectBadRules(const Json& json, const std::string& key, const std::string&
 
 TEST(FuzzyResolutionTest, ShippedRulesLoad) {
   const FuzzyResolutionSystem system = Shipped();
-  EXPECT_EQ(system.rules.size(), 12u);
-  EXPECT_EQ(system.defect.terms.size(), 4u);
-  EXPECT_EQ(system.resolution.terms.size(), 9u);
+  EXPECT_EQ(system.rules.size(), 15u);
+  EXPECT_EQ(system.defect.terms.size(), 5u);
+  EXPECT_EQ(system.resolution.terms.size(), 11u);
   EXPECT_EQ(system.grid_points, 2001);
   // Every (zone, defect term) pair has exactly one rule: the rule table is complete.
   for (const LensZone zone : kZones)
@@ -138,9 +138,14 @@ TEST(FuzzyResolutionTest, MonotoneInTheDefectLimitAndTheZone) {
     EXPECT_LT(value[0], value[1]) << limit;
     EXPECT_LT(value[1], value[2]) << limit;
   }
-  // And the output grows over the range, it is not flat.
+  // And the output grows over the range, it is not flat, below 0.5 mm included (the
+  // "tiny" term).
   EXPECT_GT(RequiredResolutionMmPerPx(system, LensZone::kGreen, 5.0),
             3 * RequiredResolutionMmPerPx(system, LensZone::kGreen, 0.5));
+  for (const LensZone zone : kZones) {
+    EXPECT_LT(RequiredResolutionMmPerPx(system, zone, 0.2), 0.8 * RequiredResolutionMmPerPx(system, zone, 0.45))
+        << ToString(zone);
+  }
 }
 
 TEST(FuzzyResolutionTest, TheDefaultGuidelineZones) {
