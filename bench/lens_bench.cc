@@ -28,18 +28,13 @@
 
 #include "cadinspect/lens/simulate.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/statistics.h"
 
 using namespace cadinspect;
 
 namespace {
 
 double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 // The peer: OpenCV only.
 int PeerPose(const LensPoseSetup& setup, const LensPoseImages& images) {

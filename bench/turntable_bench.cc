@@ -38,6 +38,7 @@
 #include "cadinspect/turntable/simulate.h"
 #include "cadinspect/turntable/turntable_inspection.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/statistics.h"
 
 using namespace cadinspect;
 namespace fs = std::filesystem;
@@ -45,12 +46,6 @@ namespace fs = std::filesystem;
 namespace {
 
 double Now() { return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count(); }
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 std::string Fmt(double v, const char* format = "%.3f") {
   if (!std::isfinite(v)) return "-";
