@@ -20,6 +20,7 @@
 #include "cadinspect/lens/station.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/parallel.h"
+#include "cadinspect/testing/testing.h"
 
 namespace cadinspect {
 namespace {
@@ -151,14 +152,7 @@ TEST(LensModel, PlusXEndWrapsBack) {
 }
 
 std::string LensOptionsKey(LensModelOptions options) {
-  try {
-    options.Check();
-    MakeFreeformLens(options);
-  } catch (const InputError& error) {
-    EXPECT_EQ(error.file(), "<lens model>");
-    return error.key();
-  }
-  return "";
+  return testing::InputErrorKey([&] { MakeFreeformLens(options); }, "<lens model>");
 }
 
 TEST(LensModel, BadOptionsNameTheField) {
@@ -430,12 +424,7 @@ TEST_F(LensStationTest, DeterministicForASeed) {
 }
 
 std::string StationKey(LensStationOptions options) {
-  try {
-    options.Check();
-  } catch (const InputError& error) {
-    return error.key();
-  }
-  return "";
+  return testing::InputErrorKey([&] { options.Check(); });
 }
 
 TEST(LensStation, BadOptionsNameTheField) {
@@ -533,12 +522,8 @@ TEST(SampleLensDefects, CleanBelowAndAbove) {
 }
 
 std::string SampleKey(LensSampleOptions options) {
-  try {
-    SampleLensDefects(CoarseLens(), DefaultLensGuideline(), LensSampleKind::kBelow, 1, options);
-  } catch (const InputError& error) {
-    return error.key();
-  }
-  return "";
+  return testing::InputErrorKey(
+      [&] { SampleLensDefects(CoarseLens(), DefaultLensGuideline(), LensSampleKind::kBelow, 1, options); });
 }
 
 TEST(SampleLensDefects, BadOptionsNameTheField) {

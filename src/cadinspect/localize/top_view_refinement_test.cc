@@ -19,6 +19,7 @@
 #include "cadinspect/sim/true_scene.h"
 #include "cadinspect/testing/scenes.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/testing/testing.h"
 
 namespace cadinspect {
 namespace {
@@ -407,13 +408,8 @@ TEST(TopViewTest, IsDeterministic) {
 }
 
 TEST(TopViewTest, BadOptionsNameTheField) {
-  auto key_of = [](const TopViewOptions& options) -> std::string {
-    try {
-      options.Check();
-    } catch (const InputError& error) {
-      return error.key();
-    }
-    return "";
+  auto key_of = [](const TopViewOptions& options) {
+    return testing::InputErrorKey([&] { options.Check(); });
   };
   TopViewOptions options;
   EXPECT_EQ(key_of(options), "");

@@ -14,6 +14,20 @@
 
 namespace cadinspect::testing {
 
+// The key of the InputError `call` throws, "" when it throws none; with `file`, also
+// expects the error to name that file.
+inline std::string InputErrorKey(const std::function<void()>& call, const std::string& file = "") {
+  try {
+    call();
+  } catch (const InputError& error) {
+    if (!file.empty()) {
+      EXPECT_EQ(error.file(), file) << error.what();
+    }
+    return error.key();
+  }
+  return "";
+}
+
 // Expects `call` to throw an InputError whose key is `key`.
 inline void ExpectInputErrorKey(const std::function<void()>& call, const std::string& key) {
   try {

@@ -12,6 +12,7 @@
 
 #include "cadinspect/sim/random.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/testing/testing.h"
 
 namespace cadinspect {
 namespace {
@@ -25,13 +26,7 @@ StripeOptions Stripes(int white, int period, int shift) {
 }
 
 std::string KeyOf(const StripeOptions& stripes) {
-  try {
-    stripes.Check();
-  } catch (const InputError& error) {
-    EXPECT_EQ(error.file(), "<stripes>");
-    return error.key();
-  }
-  return "";
+  return testing::InputErrorKey([&] { stripes.Check(); }, "<stripes>");
 }
 
 TEST(StripeOptions, TableOneIsValid) {
@@ -145,13 +140,7 @@ TEST(AspectImage, MeanOfConstructedFrames) {
 }
 
 std::string AspectKey(const std::vector<cv::Mat>& frames) {
-  try {
-    AspectImage(frames);
-  } catch (const InputError& error) {
-    EXPECT_EQ(error.file(), "<aspect image>");
-    return error.key();
-  }
-  return "";
+  return testing::InputErrorKey([&] { AspectImage(frames); }, "<aspect image>");
 }
 
 TEST(AspectImage, RejectsBadFrames) {
