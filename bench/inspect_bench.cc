@@ -1,9 +1,12 @@
-// Assembly inspection time per view (issue 3's target: <= 33 ms on 2 cores for a
+// Assembly inspection time per view (issues 3 and 17: <= 33 ms on 2 cores for a
 // 1920x1080 image with 10 elements, image decoding excluded). The view is simulated
 // once (sample assembly with 10 elements, believed pose 1.5 px off); the benchmark times
-// AssemblyInspector::InspectView (Canny, pose refinement, edgelets, filtering, matching,
-// Shape Context) and reports the median of N runs after warm-up, with the pose
-// refinement on and off.
+// AssemblyInspector::InspectImages on that one view, decisions included, for both
+// decision rules side by side: the paper's (Canny, pose refinement, edgelets, filtering,
+// matching, Shape Context, fusion) and the a contrario one (contrast-invariant evidence,
+// pose refinement, support and chance levels, hidden context, the element poses fitted
+// within tolerance and the decisions). Median of N runs after warm-up; the paper's rule
+// also with the pose refinement off.
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -27,12 +30,15 @@ double Median(std::vector<double> v) {
 
 double TimeViews(const AssemblyInspector& inspector, const SimulatedViews& sim, int runs, int warmup) {
   const View& view = sim.views.views[0];
+  const std::vector<ViewInput> inputs = {{view.id, sim.images[0], sim.views.CameraOf(view), view.cam_from_world}};
   std::vector<double> times;
   for (int i = 0; i < warmup + runs; ++i) {
     const auto start = std::chrono::steady_clock::now();
-    const auto result = inspector.InspectView(view.id, sim.images[0], sim.views.CameraOf(view), view.cam_from_world, nullptr);
+    const auto result = inspector.InspectImages("bench", inputs);
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    if (result.empty()) std::abort();
+    if (result.elements.empty()) std::abort();
+    for (const auto& e : result.elements)
+      if (e.decision != Decision::kOk) std::fprintf(stderr, "warning: %s is %s\n", e.name.c_str(), ToString(e.decision).c_str());
     if (i >= warmup) times.push_back(seconds);
   }
   return Median(times);
@@ -64,16 +70,22 @@ int main(int argc, char** argv) {
   station.tracking_error_px = 1.5;
   const SimulatedViews sim = SimulateViews(nominal, scene, planned, station);
 
-  AssemblyInspectionOptions with_refinement;
-  const AssemblyInspector refined(nominal, with_refinement);
-  AssemblyInspectionOptions without_refinement;
-  without_refinement.refine.enabled = false;
-  const AssemblyInspector plain(nominal, without_refinement);
-  const double t_refined = TimeViews(refined, sim, runs, warmup);
-  const double t_plain = TimeViews(plain, sim, runs, warmup);
+  AssemblyInspectionOptions acontrario;
+  const AssemblyInspector new_rule(nominal, acontrario);
+  AssemblyInspectionOptions paper;
+  paper.decision = DecisionRule::kPaper;
+  const AssemblyInspector paper_rule(nominal, paper);
+  AssemblyInspectionOptions paper_plain = paper;
+  paper_plain.refine.enabled = false;
+  const AssemblyInspector paper_no_refine(nominal, paper_plain);
+  const double t_new = TimeViews(new_rule, sim, runs, warmup);
+  const double t_paper = TimeViews(paper_rule, sim, runs, warmup);
+  const double t_plain = TimeViews(paper_no_refine, sim, runs, warmup);
   std::printf("image=1920x1080 elements=%zu parts=%zu triangles=%zu\n", nominal.InspectedPartIndices().size(),
               nominal.parts.size(), nominal.TriangleCount());
-  std::printf("inspect_view_median_s=%.4f\n", t_refined);
-  std::printf("inspect_view_no_refine_median_s=%.4f\n", t_plain);
+  std::printf("acontrario_view_median_s=%.4f\n", t_new);
+  std::printf("paper_view_median_s=%.4f\n", t_paper);
+  std::printf("paper_view_no_refine_median_s=%.4f\n", t_plain);
+  std::printf("acontrario_over_paper=%.2f\n", t_new / t_paper);
   return 0;
 }

@@ -30,7 +30,23 @@ std::string NowIso8601() {
 
 }  // namespace
 
-void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o) {
+void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o, bool decision_option) {
+  if (decision_option) {
+    const std::map<std::string, DecisionRule> rules = {{"acontrario", DecisionRule::kAContrario},
+                                                       {"paper", DecisionRule::kPaper}};
+    app.add_option("--decision", o->decision, "decision rule: acontrario (default) or paper (the baseline)")
+        ->transform(CLI::CheckedTransformer(rules))
+        ->default_str("acontrario");
+  }
+  app.add_option("--nfa", o->log10_nfa, "a contrario: log10 of the number of false alarms below which support is significant")->capture_default_str();
+  app.add_option("--min-share", o->min_support_share, "a contrario: share of the outline supported beyond chance for ok")->capture_default_str();
+  app.add_option("--k-sigma", o->evidence.k_sigma, "a contrario: an edge's gradient above this many noise levels")->capture_default_str();
+  app.add_option("--support-px", o->evidence.search_px, "a contrario: an edge this far along the normal supports an edgelet, px")->capture_default_str();
+  app.add_option("--orientation-tol", o->evidence.orientation_tolerance_deg, "a contrario: gradient vs normal, degrees")->capture_default_str();
+  app.add_option("--tolerance-mm", o->tolerance_mm, "default element position tolerance, mm (assembly.json may set its own)")->capture_default_str();
+  app.add_option("--tolerance-deg", o->tolerance_deg, "default element angle tolerance, degrees")->capture_default_str();
+  app.add_flag("!--no-element-pose", o->element_pose.enabled, "a contrario: do not measure the elements' own poses");
+  app.add_flag("!--no-pose-search", o->element_pose.global_search, "a contrario: measure poses from the nominal start only");
   app.add_option("--matched-th", o->matched_th, "weighted matched ratio needed for ok")->capture_default_str();
   app.add_option("--similarity-th", o->similarity_th, "shape similarity (0..1) needed for ok")->capture_default_str();
   app.add_option("--min-considered", o->min_considered, "considered edgelets needed to inspect in a view")->capture_default_str();
@@ -64,7 +80,7 @@ Action RegisterInspect(CLI::App& app) {
   app.add_flag("--overwrite", o->overwrite, "replace the files of an existing output folder");
   app.add_option("--history", o->history, "SQLite database to append the run to (created when absent)");
   app.add_option("--serial", o->serial, "serial number of the inspected assembly, stored with --history");
-  AddInspectionOptions(app, &o->inspection);
+  AddInspectionOptions(app, &o->inspection, true);
   return [o]() {
     if (!o->serial.empty() && o->history.empty()) throw InputError("<options>", "--serial", "--history FILE to store it in");
     const Dataset dataset = ReadDataset(o->dataset);
@@ -96,8 +112,12 @@ Action RegisterInspect(CLI::App& app) {
     for (const ElementResult& e : result.elements) {
       nok += e.decision == Decision::kNok;
       uninspectable += e.decision == Decision::kUninspectable;
-      std::cout << "  " << e.name << ": " << ToString(e.decision) << " (matched " << e.matched_ratio << ", similarity "
-                << e.similarity << ", " << e.inspectable_views << " view(s))\n";
+      std::cout << "  " << e.name << ": " << ToString(e.decision);
+      if (o->inspection.decision == DecisionRule::kPaper)
+        std::cout << " (matched " << e.matched_ratio << ", similarity " << e.similarity << ", " << e.inspectable_views
+                  << " view(s))\n";
+      else
+        std::cout << (e.reason.empty() ? "" : " " + e.reason) << ": " << e.explanation << "\n";
     }
     std::cout << result.elements.size() << " elements: " << nok << " nok, " << uninspectable
               << " uninspectable; wrote " << o->out << "/result.json and " << o->out << "/report.html";

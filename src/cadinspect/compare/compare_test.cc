@@ -189,5 +189,43 @@ TEST(FilterTest, AnEdgeletBehindAnotherPartIsHidden) {
   }
 }
 
+TEST(FilterTest, AtAMovedPlacementTheElementsOwnSurfaceMovesWithIt) {
+  // As above; then the back box is lifted above the front one: nothing hides its top
+  // edges any more, while its own top still hides its bottom edges.
+  Assembly assembly;
+  Part back;
+  back.name = "back";
+  back.mesh = std::make_shared<const Mesh>(MakeCenteredBox({40, 40, 10}));
+  back.inspect = true;
+  assembly.AddPart(back);
+  Part front = back;
+  front.name = "front";
+  front.mesh = std::make_shared<const Mesh>(MakeCenteredBox({30, 60, 10}));
+  front.world_from_part = Rigid3::Translation({-20, 0, 30});
+  assembly.AddPart(front);
+  const Raycaster raycaster(assembly);
+  const Camera camera = Camera::Pinhole(400, 400, 500, 500, 199.5, 199.5);
+  const Rigid3 cam_from_world = Rigid3::LookAt({0, 0, 300}, {0, 0, 0}, {0, 1, 0});
+  const EdgeletModel model = ComputeEdgeletModel(*back.mesh);
+  FilterOptions filter;
+  const auto projected = ProjectEdgelets(model.static_edgelets, back.world_from_part, camera, cam_from_world, filter);
+  EXPECT_EQ(FilterEdgeletsAtPose(raycaster, camera, cam_from_world, 0, Rigid3(), projected, 12, filter),
+            FilterEdgelets(raycaster, camera, cam_from_world, 0, projected, 12, filter));
+  const Rigid3 lifted = Rigid3::Translation({0, 0, 50});
+  const auto moved = ProjectEdgelets(model.static_edgelets, lifted * back.world_from_part, camera, cam_from_world, filter);
+  const auto status = FilterEdgeletsAtPose(raycaster, camera, cam_from_world, 0, lifted, moved, 0, filter);
+  int top = 0;
+  for (std::size_t i = 0; i < status.size(); ++i) {
+    const Eigen::Vector3d p = moved[i].point_in_world;
+    if (p.z() < 53) {
+      EXPECT_EQ(status[i], EdgeletStatus::kHidden) << "bottom edges stay behind the box's own top";
+    } else if (std::abs(p.x()) < 19 || std::abs(p.y()) < 19) {
+      EXPECT_EQ(status[i], EdgeletStatus::kConsidered) << "above the front box, nothing hides the top";
+      ++top;
+    }
+  }
+  EXPECT_GT(top, 100);
+}
+
 }  // namespace
 }  // namespace cadinspect

@@ -64,6 +64,12 @@ std::vector<EdgeletStatus> Visibility(const Raycaster& raycaster, const Camera& 
   return status;
 }
 
+// Marks the considered edgelets whose search line crosses an edge of the context.
+std::vector<EdgeletStatus> MarkParasitic(const Raycaster& raycaster, const Camera& camera, const Rigid3& cam_from_world,
+                                         int element, const std::vector<ProjectedEdgelet>& edgelets,
+                                         double search_half_length_px, const FilterOptions& options,
+                                         std::vector<EdgeletStatus> status);
+
 }  // namespace
 
 Eigen::Vector2d SampleGradient(const ImageEdges& edges, double x, double y) {
@@ -141,7 +147,63 @@ std::vector<EdgeletStatus> FilterEdgelets(const Raycaster& raycaster, const Came
                                           const std::vector<ProjectedEdgelet>& edgelets,
                                           double search_half_length_px, const FilterOptions& options) {
   options.Check();
-  std::vector<EdgeletStatus> status = Visibility(raycaster, camera, cam_from_world, edgelets, options);
+  return MarkParasitic(raycaster, camera, cam_from_world, element, edgelets, search_half_length_px, options,
+                       Visibility(raycaster, camera, cam_from_world, edgelets, options));
+}
+
+std::vector<EdgeletStatus> FilterEdgeletsAtPose(const Raycaster& raycaster, const Camera& camera,
+                                                const Rigid3& cam_from_world, int element,
+                                                const Rigid3& moved_from_nominal,
+                                                const std::vector<ProjectedEdgelet>& edgelets,
+                                                double search_half_length_px, const FilterOptions& options) {
+  options.Check();
+  // Visibility: the context through rays that pass through the element, the element's
+  // own surface through the same rays mapped back to its nominal placement.
+  std::vector<EdgeletStatus> status(edgelets.size(), EdgeletStatus::kOutside);
+  const Rigid3 world_from_cam = cam_from_world.Inverse();
+  const Rigid3 nominal_from_moved = moved_from_nominal.Inverse();
+  std::vector<Ray3> context_rays, own_rays;
+  std::vector<std::size_t> index;
+  std::vector<float> limits;
+  for (std::size_t i = 0; i < edgelets.size(); ++i) {
+    if (!edgelets[i].in_image) continue;
+    const Eigen::Vector3d p = edgelets[i].point_in_world;
+    Eigen::Vector3d origin, direction;
+    if (camera.model() == CameraModel::kTelecentric) {
+      direction = world_from_cam.Rotate(Eigen::Vector3d::UnitZ());
+      const double back = (raycaster.world_bounds().diagonal().norm() + 1.0) + (p - world_from_cam.translation()).norm();
+      origin = p - back * direction;
+    } else {
+      origin = world_from_cam.translation();
+      direction = (p - origin).normalized();
+    }
+    const double distance = (p - origin).norm();
+    const double tolerance = std::max(options.visibility_tolerance_mm, options.visibility_tolerance_rel * distance);
+    context_rays.push_back({origin, direction});
+    own_rays.push_back({nominal_from_moved * origin, nominal_from_moved.Rotate(direction)});
+    limits.push_back(static_cast<float>(distance - tolerance));
+    index.push_back(i);
+  }
+  RayQuery context_query, own_query;
+  context_query.hidden_parts = {element};
+  own_query.only_parts = {element};
+  const std::vector<RayHit> context_hits = raycaster.Cast(context_rays, context_query);
+  const std::vector<RayHit> own_hits = raycaster.Cast(own_rays, own_query);
+  for (std::size_t k = 0; k < index.size(); ++k) {
+    const bool hidden = (context_hits[k].hit() && context_hits[k].distance < limits[k]) ||
+                        (own_hits[k].hit() && own_hits[k].distance < limits[k]);
+    status[index[k]] = hidden ? EdgeletStatus::kHidden : EdgeletStatus::kConsidered;
+  }
+  return MarkParasitic(raycaster, camera, cam_from_world, element, edgelets, search_half_length_px, options,
+                       std::move(status));
+}
+
+namespace {
+
+std::vector<EdgeletStatus> MarkParasitic(const Raycaster& raycaster, const Camera& camera, const Rigid3& cam_from_world,
+                                         int element, const std::vector<ProjectedEdgelet>& edgelets,
+                                         double search_half_length_px, const FilterOptions& options,
+                                         std::vector<EdgeletStatus> status) {
   // Rays through every search-line pixel of the considered edgelets, element hidden.
   const Rigid3 world_from_cam = cam_from_world.Inverse();
   std::vector<Ray3> rays;
@@ -185,6 +247,8 @@ std::vector<EdgeletStatus> FilterEdgelets(const Raycaster& raycaster, const Came
   }
   return status;
 }
+
+}  // namespace
 
 std::vector<EdgeletStatus> FilterEdgeletsDense(const Raycaster& raycaster, const Camera& camera,
                                                const Rigid3& cam_from_world, int element,

@@ -68,6 +68,17 @@ std::vector<EdgeletStatus> FilterEdgelets(const Raycaster& raycaster, const Came
                                           const std::vector<ProjectedEdgelet>& edgelets,
                                           double search_half_length_px, const FilterOptions& options);
 
+// The same for the element placed elsewhere than in the raycaster's assembly (a pose
+// search): `moved_from_nominal` maps the element's nominal placement to the tested one
+// (world frame; identity gives FilterEdgelets' answer). The element's own surface hides
+// an edgelet through rays mapped back to its nominal placement; the context through
+// rays that pass through the element.
+std::vector<EdgeletStatus> FilterEdgeletsAtPose(const Raycaster& raycaster, const Camera& camera,
+                                                const Rigid3& cam_from_world, int element,
+                                                const Rigid3& moved_from_nominal,
+                                                const std::vector<ProjectedEdgelet>& edgelets,
+                                                double search_half_length_px, const FilterOptions& options);
+
 // The same from dense renders: `full` (the whole assembly, depth) for visibility is
 // replaced by the same sparse visibility rays, and `context` (the assembly without the
 // element: depth, part id, normal) is read along the search lines.

@@ -41,4 +41,30 @@ Json Confusion::ToJson() const {
           {"precision", Precision()}, {"recall", Recall()}, {"f_score", FScore()}};
 }
 
+void Scores::Add(bool defective, bool called_nok, bool uninspectable_call) {
+  strict.Add(defective, called_nok || uninspectable_call, uninspectable_call);
+  if (uninspectable_call) {
+    ++uninspectable;
+    uninspectable_defective += defective;
+  } else {
+    decided.Add(defective, called_nok, false);
+  }
+}
+
+Scores& Scores::operator+=(const Scores& o) {
+  strict += o.strict;
+  decided += o.decided;
+  uninspectable += o.uninspectable;
+  uninspectable_defective += o.uninspectable_defective;
+  return *this;
+}
+
+Json Scores::ToJson() const {
+  return {{"strict", strict.ToJson()},
+          {"decided", decided.ToJson()},
+          {"uninspectable", uninspectable},
+          {"uninspectable_share", UninspectableShare()},
+          {"uninspectable_defective", uninspectable_defective}};
+}
+
 }  // namespace cadinspect

@@ -29,4 +29,20 @@ struct Confusion {
   Json ToJson() const;
 };
 
+// The two counts of FORMATS.md's Scoring section, side by side: strict (uninspectable
+// counts as nok, the paper's way) and decided (over the elements called ok or nok, the
+// uninspectable ones counted apart with how many of them were defective).
+struct Scores {
+  Confusion strict;
+  Confusion decided;
+  int uninspectable = 0;            // elements left out of `decided`
+  int uninspectable_defective = 0;  // of them, defective
+
+  void Add(bool defective, bool called_nok, bool uninspectable_call);
+  Scores& operator+=(const Scores& other);
+  int total() const { return strict.total(); }
+  double UninspectableShare() const { return total() > 0 ? static_cast<double>(uninspectable) / total() : 0.0; }
+  Json ToJson() const;  // {"strict": {...}, "decided": {...}, "uninspectable": N, ...}
+};
+
 }  // namespace cadinspect

@@ -29,6 +29,10 @@ struct Part {
   std::string mesh_source;
   Rigid3 world_from_part;
   bool inspect = false;
+  // How far the element may sit from world_from_part and still be conform (assembly.json
+  // `tolerance_mm`, `tolerance_deg`); negative: the inspection's defaults (2 mm, 5 deg).
+  double tolerance_mm = -1;
+  double tolerance_deg = -1;
   Material material;
   // Names of the enclosing sub-assemblies, outermost first (from STEP; may be empty).
   std::vector<std::string> tree_path;

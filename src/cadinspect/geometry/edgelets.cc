@@ -25,6 +25,48 @@ void SampleEdge(const Eigen::Vector3f& a, const Eigen::Vector3f& b, std::uint32_
   }
 }
 
+// Which of `ids` (edges of `edges`) lie on chains at least `min_length` long: edges are
+// chained where they share a vertex and, when cos_max_turn > -1, their directions
+// turn by less than the limit there.
+std::vector<std::uint8_t> OnLongChains(const std::vector<std::uint32_t>& ids, const std::vector<MeshEdge>& edges,
+                                       const std::vector<Eigen::Vector3f>& vertices, double min_length,
+                                       double cos_max_turn) {
+  std::vector<std::uint8_t> keep(ids.size(), 1);
+  if (min_length <= 0 || ids.empty()) return keep;
+  std::vector<std::uint32_t> parent(ids.size());
+  for (std::uint32_t i = 0; i < parent.size(); ++i) parent[i] = i;
+  auto find = [&](std::uint32_t i) {
+    while (parent[i] != i) i = parent[i] = parent[parent[i]];
+    return i;
+  };
+  // Edges by vertex.
+  std::unordered_map<std::uint32_t, std::vector<std::uint32_t>> at;
+  for (std::uint32_t i = 0; i < ids.size(); ++i) {
+    at[edges[ids[i]].a].push_back(i);
+    at[edges[ids[i]].b].push_back(i);
+  }
+  // Direction of edge i leaving vertex v.
+  auto leaving = [&](std::uint32_t i, std::uint32_t v) {
+    const MeshEdge& e = edges[ids[i]];
+    const Eigen::Vector3f d = e.a == v ? vertices[e.b] - vertices[e.a] : vertices[e.a] - vertices[e.b];
+    return Eigen::Vector3f(d.normalized());
+  };
+  for (const auto& [v, list] : at)
+    for (std::size_t x = 0; x < list.size(); ++x)
+      for (std::size_t y = x + 1; y < list.size(); ++y) {
+        // Straight on: the two leaving directions are opposite.
+        if (cos_max_turn > -1 && -leaving(list[x], v).dot(leaving(list[y], v)) < cos_max_turn) continue;
+        parent[find(list[x])] = find(list[y]);
+      }
+  std::unordered_map<std::uint32_t, double> length;
+  for (std::uint32_t i = 0; i < ids.size(); ++i) {
+    const MeshEdge& e = edges[ids[i]];
+    length[find(i)] += (vertices[e.b] - vertices[e.a]).norm();
+  }
+  for (std::uint32_t i = 0; i < ids.size(); ++i) keep[i] = length[find(i)] >= min_length;
+  return keep;
+}
+
 }  // namespace
 
 void EdgeletOptions::Check() const {
@@ -32,6 +74,9 @@ void EdgeletOptions::Check() const {
     throw InputError("<options>", "crease_angle_deg", "expected 0 < angle < 180");
   if (!(spacing_mm > 0)) throw InputError("<options>", "spacing_mm", "expected > 0");
   if (!(min_edge_length_mm >= 0)) throw InputError("<options>", "min_edge_length_mm", "expected >= 0");
+  if (!(min_feature_length_mm >= 0)) throw InputError("<options>", "min_feature_length_mm", "expected >= 0");
+  if (!(feature_turn_deg > 0 && feature_turn_deg <= 180))
+    throw InputError("<options>", "feature_turn_deg", "expected 0 < angle <= 180");
 }
 
 EdgeletModel ComputeEdgeletModel(const Mesh& mesh, const EdgeletOptions& options) {
@@ -61,6 +106,7 @@ EdgeletModel ComputeEdgeletModel(const Mesh& mesh, const EdgeletOptions& options
   const double cos_crease = std::cos(options.crease_angle_deg * std::numbers::pi / 180.0);
   const auto& normals = mesh.face_normals();
   const auto& vertices = mesh.vertices();
+  std::vector<std::uint32_t> creases;
   for (std::uint32_t e = 0; e < model.edges.size(); ++e) {
     MeshEdge& edge = model.edges[e];
     const auto& faces = faces_of[e];
@@ -69,6 +115,19 @@ EdgeletModel ComputeEdgeletModel(const Mesh& mesh, const EdgeletOptions& options
     edge.boundary = faces.size() == 1;
     // Non-manifold edges (3+ faces) are creases.
     edge.crease = !edge.boundary && (faces.size() > 2 || edge.normal_1.dot(edge.normal_2) < cos_crease);
+    if (edge.crease) creases.push_back(e);
+  }
+  // Short crease chains are no features: they become smooth edges (silhouette candidates).
+  const std::vector<std::uint8_t> long_crease =
+      OnLongChains(creases, model.edges, vertices, options.min_feature_length_mm,
+                   std::cos(options.feature_turn_deg * std::numbers::pi / 180.0));
+  for (std::size_t i = 0; i < creases.size(); ++i)
+    if (!long_crease[i]) {
+      model.edges[creases[i]].crease = false;
+      ++model.short_creases;
+    }
+  for (std::uint32_t e = 0; e < model.edges.size(); ++e) {
+    MeshEdge& edge = model.edges[e];
     const float length = (vertices[edge.b] - vertices[edge.a]).norm();
     if (length < options.min_edge_length_mm) continue;
     if (edge.crease || (edge.boundary && options.boundaries)) {
@@ -85,6 +144,7 @@ std::vector<Edgelet> SilhouetteEdgelets(const EdgeletModel& model, const Mesh& m
   std::vector<Edgelet> out;
   const auto& vertices = mesh.vertices();
   const Eigen::Vector3f view = eye_or_direction.cast<float>();
+  std::vector<std::uint32_t> silhouette;
   for (std::uint32_t e : model.smooth_edges) {
     const MeshEdge& edge = model.edges[e];
     const Eigen::Vector3f& a = vertices[edge.a];
@@ -92,7 +152,14 @@ std::vector<Edgelet> SilhouetteEdgelets(const EdgeletModel& model, const Mesh& m
     const Eigen::Vector3f to_viewer = orthographic ? Eigen::Vector3f(-view) : Eigen::Vector3f(view - a);
     const float s1 = edge.normal_1.dot(to_viewer), s2 = edge.normal_2.dot(to_viewer);
     if ((s1 > 0) == (s2 > 0)) continue;
-    SampleEdge(a, vertices[edge.b], e, model.options.spacing_mm, &out);
+    silhouette.push_back(e);
+  }
+  const std::vector<std::uint8_t> keep =
+      OnLongChains(silhouette, model.edges, vertices, model.options.min_feature_length_mm, -1.0);
+  for (std::size_t i = 0; i < silhouette.size(); ++i) {
+    if (!keep[i]) continue;
+    const MeshEdge& edge = model.edges[silhouette[i]];
+    SampleEdge(vertices[edge.a], vertices[edge.b], silhouette[i], model.options.spacing_mm, &out);
   }
   return out;
 }

@@ -22,6 +22,11 @@ struct EdgeletOptions {
   double spacing_mm = 0.5;         // distance between edgelets along an edge
   bool boundaries = true;          // edgelets on open boundaries (edges of one face)
   double min_edge_length_mm = 0.0; // edges shorter than this get no edgelet of their own
+  // A crease or silhouette must continue over at least this length (mm) to be an edge an
+  // image can show: chains of edges that share vertices (creases turning by at most
+  // feature_turn_deg there) shorter than this are tessellation or scan noise (0: keep all).
+  double min_feature_length_mm = 4.0;
+  double feature_turn_deg = 45.0;
 
   void Check() const;  // InputError("<options>", field, ...)
 };
@@ -40,11 +45,17 @@ struct MeshEdge {
   bool crease = false;
 };
 
+// Static edgelets lie only on crease chains of at least min_feature_length_mm (creases
+// continue through a vertex when they turn by at most feature_turn_deg there); silhouette
+// edgelets only on silhouette chains of that length (any turn). A dense or scanned mesh
+// has many short creases and small silhouette loops from its noise, which no image shows.
+//
 // Everything about a mesh's edges that does not depend on the view.
 struct EdgeletModel {
   std::vector<MeshEdge> edges;
   std::vector<Edgelet> static_edgelets;      // on creases and boundaries, in edge order
   std::vector<std::uint32_t> smooth_edges;   // indices of edges that can be silhouettes
+  int short_creases = 0;                     // creases left out as shorter than a feature
   EdgeletOptions options;
 };
 

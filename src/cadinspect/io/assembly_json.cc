@@ -38,6 +38,14 @@ AssemblyFile ParseAssemblyFile(const JsonNode& root) {
     ResolveInside(".", entry.mesh, root.file(), node["mesh"].key());
     entry.world_from_part = ParsePose(node["world_from_part"]);
     entry.inspect = node["inspect"].AsBool();
+    if (node.Has("tolerance_mm")) {
+      entry.tolerance_mm = node["tolerance_mm"].AsFiniteDouble();
+      if (!(entry.tolerance_mm > 0)) node["tolerance_mm"].Fail("expected a length > 0 mm");
+    }
+    if (node.Has("tolerance_deg")) {
+      entry.tolerance_deg = node["tolerance_deg"].AsFiniteDouble();
+      if (!(entry.tolerance_deg > 0 && entry.tolerance_deg <= 180)) node["tolerance_deg"].Fail("expected an angle in (0, 180] degrees");
+    }
     if (const auto material = node.Find("material")) {
       entry.material.albedo = material->GetDouble("albedo", entry.material.albedo);
       entry.material.specular = material->GetDouble("specular", entry.material.specular);
@@ -80,6 +88,8 @@ Assembly ReadAssemblyJson(const fs::path& path, const MeshReadOptions& options) 
     part.mesh_source = entry.mesh;
     part.world_from_part = entry.world_from_part;
     part.inspect = entry.inspect;
+    part.tolerance_mm = entry.tolerance_mm;
+    part.tolerance_deg = entry.tolerance_deg;
     part.material = entry.material;
     assembly.AddPart(std::move(part));
   }
@@ -123,6 +133,8 @@ Json AssemblyToJson(const Assembly& assembly, const std::vector<std::string>& me
                       {{"albedo", part.material.albedo},
                        {"specular", part.material.specular},
                        {"shininess", part.material.shininess}}}});
+    if (part.tolerance_mm > 0) parts.back()["tolerance_mm"] = part.tolerance_mm;
+    if (part.tolerance_deg > 0) parts.back()["tolerance_deg"] = part.tolerance_deg;
   }
   return {{"format", kAssemblyFormat}, {"name", assembly.name}, {"units", "mm"}, {"parts", parts}};
 }

@@ -19,6 +19,8 @@ struct PartEntry {
   std::string mesh;  // as written: relative to the file's folder
   Rigid3 world_from_part;
   bool inspect = false;
+  double tolerance_mm = -1;   // optional; negative: absent
+  double tolerance_deg = -1;
   Material material;
 };
 

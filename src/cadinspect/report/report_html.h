@@ -2,12 +2,15 @@
 // report): one self-contained page, with no external resources (images are embedded as
 // base64 PNG data URIs), so it can be mailed, archived or opened offline.
 //
-// The page holds a title (dataset and the time given in ReportOptions, so the same run
-// gives the same page), a summary line, a table of elements with one
+// The page holds a title (the assembly's name and the time given in ReportOptions, so
+// the same run gives the same page), a summary line, a table of elements with one
 // `<tr class="element">` per inspected element, the non-conforming ones first (nok,
-// then uninspectable, then ok; assembly order within each), and per view the image
-// with every element's edgelets drawn (matched green, considered but unmatched red, not
-// considered grey) and the view's pose-refinement figures. All text is HTML-escaped.
+// then uninspectable, then ok; assembly order within each) with, under the a contrario
+// rule, the reason and the measured offset; then a close-up per view of each
+// non-conforming element (its nominal outline, and its outline at the measured pose in
+// blue); and per view the image with every element's edgelets drawn (matched or
+// supported green, considered but unmatched red, not considered grey) and the view's
+// pose-refinement figures. All text is HTML-escaped.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -26,6 +29,7 @@ struct ReportOptions {
   int max_image_width_px = 960;  // views wider than this are downscaled to it (0: full size)
   int edgelet_radius_px = 1;     // radius of the drawn edgelet dots, in report pixels
   bool images = true;            // embed the view images (false: table and figures only)
+  int closeup_px = 240;          // longest side of a non-conforming element's close-up per view
 
   void Check() const;
 };

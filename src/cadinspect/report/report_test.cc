@@ -99,7 +99,15 @@ TEST_F(ReportTest, OneRowPerElementNonConformingFirst) {
   // Every element's name appears in the table; the title has the dataset and the time.
   for (const ElementResult& e : result_->elements)
     EXPECT_NE(html.find("<td class=\"name\">" + EscapeHtml(e.name) + "</td>"), std::string::npos) << e.name;
-  EXPECT_NE(html.find("<title>cadinspect report: sample_ds, 2026-12-12T13:50:00+0000</title>"), std::string::npos);
+  EXPECT_NE(html.find("<title>cadinspect report: " + EscapeHtml(result_->dataset) + ", 2026-12-12T13:50:00+0000</title>"),
+            std::string::npos);
+  // Each non-conforming element has its reason in the table and a close-up section.
+  for (const ElementResult& e : result_->elements) {
+    if (e.decision == Decision::kOk) continue;
+    EXPECT_NE(html.find("<h2>" + EscapeHtml(e.name) + ": " + ToString(e.decision)), std::string::npos) << e.name;
+    EXPECT_NE(html.find("alt=\"close-up of " + EscapeHtml(e.name) + " in view "), std::string::npos) << e.name;
+    if (!e.reason.empty()) EXPECT_NE(html.find(">" + EscapeHtml(e.reason) + "</td>"), std::string::npos) << e.name;
+  }
   EXPECT_NE(html.find(std::to_string(ok) + " ok</b>, <b>" + std::to_string(nok) + " nok</b>, <b>" +
                       std::to_string(uninspectable) + " uninspectable</b>"),
             std::string::npos);
@@ -118,10 +126,10 @@ TEST_F(ReportTest, IsSelfContained) {
 
 TEST_F(ReportTest, EmbedsOneValidDownscaledPngPerView) {
   const std::string& html = *html_;
-  const std::string prefix = "src=\"data:image/png;base64,";
+  const std::string prefix = "class=\"view\" alt=\"view ";
   int images = 0;
   for (std::size_t at = html.find(prefix); at != std::string::npos; at = html.find(prefix, at + 1)) {
-    const std::size_t begin = at + prefix.size();
+    const std::size_t begin = html.find("base64,", at) + 7;
     const std::string png = Base64Decode(html.substr(begin, html.find('"', begin) - begin));
     const cv::Mat image = cv::imdecode(std::vector<uchar>(png.begin(), png.end()), cv::IMREAD_UNCHANGED);
     ASSERT_FALSE(image.empty()) << "image " << images << " is not a PNG";

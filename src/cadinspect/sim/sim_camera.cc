@@ -15,6 +15,7 @@ void SimCameraOptions::Check() const {
   if (!(noise_sigma >= 0 && noise_sigma < 1)) throw InputError("<options>", "noise_sigma", "expected 0 <= sigma < 1");
   if (!(blur_sigma_px >= 0 && blur_sigma_px < 50)) throw InputError("<options>", "blur_sigma_px", "expected 0..50 px");
   if (!(vignetting >= 0 && vignetting < 1)) throw InputError("<options>", "vignetting", "expected 0 <= v < 1");
+  if (!(exposure > 0 && exposure <= 10)) throw InputError("<options>", "exposure", "expected 0 < exposure <= 10");
 }
 
 SimCamera::SimCamera(const TrueScene& scene, const Camera& camera, const SimCameraOptions& options)
@@ -48,7 +49,7 @@ cv::Mat ApplySensor(const cv::Mat& clean, const SimCameraOptions& options, std::
     auto* o = out.ptr<std::uint8_t>(r);
     const double dy = r - 0.5 * (image.rows - 1);
     for (int c = 0; c < image.cols; ++c) {
-      double value = in[c];
+      double value = options.exposure * in[c];
       if (options.vignetting > 0) {
         const double dx = c - 0.5 * (image.cols - 1);
         const double rho2 = (dx * dx + dy * dy) / (half_diagonal * half_diagonal);

@@ -21,6 +21,7 @@ struct SimCameraOptions {
   double noise_sigma = 0.01;   // sensor noise, standard deviation in grey levels 0..1
   double blur_sigma_px = 0.0;  // Gaussian optical blur (0: none)
   double vignetting = 0.0;     // relative darkening at the image corners (0: none, 0.3: 30 %)
+  double exposure = 1.0;       // scales the light reaching the sensor before noise (0.3: a dim scene)
   std::uint64_t seed = 1;      // noise seed
 
   void Check() const;  // InputError("<options>", field, ...) for a bad field

@@ -4,13 +4,24 @@
 #include <tbb/parallel_for.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cmath>
+#include <limits>
 #include <map>
+#include <numbers>
 
 #include "cadinspect/render/renderer.h"
 #include "cadinspect/util/error.h"
 
 namespace cadinspect {
+
+std::string ToString(DecisionRule rule) { return rule == DecisionRule::kPaper ? "paper" : "acontrario"; }
+
+DecisionRule DecisionRuleFromString(const std::string& text, const std::string& key) {
+  if (text == "paper") return DecisionRule::kPaper;
+  if (text == "acontrario") return DecisionRule::kAContrario;
+  throw InputError("<options>", key, "expected paper or acontrario, got \"" + text + "\"");
+}
 
 std::string ToString(Decision decision) {
   switch (decision) {
@@ -32,6 +43,20 @@ void AssemblyInspectionOptions::Check() const {
   if (!(matched_th >= 0 && matched_th <= 1)) throw InputError("<options>", "matched_th", "expected 0..1");
   if (!(similarity_th >= 0 && similarity_th <= 1)) throw InputError("<options>", "similarity_th", "expected 0..1");
   if (min_considered < 3) throw InputError("<options>", "min_considered", "expected >= 3");
+  evidence.Check();
+  element_pose.Check();
+  if (!(log10_nfa <= 0 && log10_nfa > -100)) throw InputError("<options>", "log10_nfa", "expected -100 < log10 NFA <= 0");
+  if (!(min_support_share > 0 && min_support_share < 1))
+    throw InputError("<options>", "min_support_share", "expected 0 < share < 1");
+  if (!(min_absence_share > 0 && min_absence_share < 1))
+    throw InputError("<options>", "min_absence_share", "expected 0 < share < 1");
+  if (!(search_below_share >= 0 && search_below_share <= 1))
+    throw InputError("<options>", "search_below_share", "expected 0..1");
+  if (!(tolerance_mm > 0)) throw InputError("<options>", "tolerance_mm", "expected > 0 mm");
+  if (!(tolerance_deg > 0 && tolerance_deg <= 180)) throw InputError("<options>", "tolerance_deg", "expected (0, 180] degrees");
+  if (!(symmetric_tolerance_mm >= 0)) throw InputError("<options>", "symmetric_tolerance_mm", "expected >= 0 mm");
+  if (!(min_contrast_effect >= 0 && min_contrast_effect <= 1))
+    throw InputError("<options>", "min_contrast_effect", "expected 0..1");
 }
 
 AssemblyInspector::AssemblyInspector(const Assembly& nominal, const AssemblyInspectionOptions& options)
@@ -100,11 +125,154 @@ ElementView AssemblyInspector::InspectElement(int part_index, const std::string&
   return view;
 }
 
+namespace {
+
+// The ray from the camera to a world point (pinhole) or along the axis through it
+// (telecentric), unit direction, and the distance to the point along it.
+Ray3 RayTo(const Camera& camera, const Rigid3& world_from_cam, const Raycaster& raycaster, const Eigen::Vector3d& p,
+           double* distance) {
+  Eigen::Vector3d origin, direction;
+  if (camera.model() == CameraModel::kTelecentric) {
+    direction = world_from_cam.Rotate(Eigen::Vector3d::UnitZ());
+    const double back = (raycaster.world_bounds().diagonal().norm() + 1.0) + (p - world_from_cam.translation()).norm();
+    origin = p - back * direction;
+  } else {
+    origin = world_from_cam.translation();
+    direction = (p - origin).normalized();
+  }
+  *distance = (p - origin).norm();
+  return {origin, direction};
+}
+
+double VisibilityLimit(double distance, const FilterOptions& filter) {
+  return distance - std::max(filter.visibility_tolerance_mm, filter.visibility_tolerance_rel * distance);
+}
+
+}  // namespace
+
+ElementView AssemblyInspector::InspectElementAContrario(int part_index, const std::string& view_id,
+                                                        const GradientEvidence& evidence,
+                                                        const std::vector<std::vector<Edgelet>>& part_edgelets,
+                                                        const Camera& camera, const Rigid3& cam_from_world) const {
+  const Part& part = assembly_.parts[static_cast<std::size_t>(part_index)];
+  const EvidenceOptions& eo = options_.evidence;
+  ElementView view;
+  view.view = view_id;
+  const auto projected = ProjectEdgelets(part_edgelets[static_cast<std::size_t>(part_index)], part.world_from_part,
+                                         camera, cam_from_world, options_.filter);
+  const auto status = FilterEdgelets(*raycaster_, camera, cam_from_world, part_index, projected, eo.search_px,
+                                     options_.filter);
+  std::vector<std::uint8_t> use(projected.size()), supported;
+  for (std::size_t i = 0; i < projected.size(); ++i) use[i] = status[i] == EdgeletStatus::kConsidered;
+  view.support = CountSupport(evidence, projected, use, eo, &supported);
+  for (std::size_t i = 0; i < projected.size(); ++i) {
+    if (!projected[i].in_image) continue;
+    ++view.edgelets;
+    view.hidden += status[i] == EdgeletStatus::kHidden;
+    view.parasitic += status[i] == EdgeletStatus::kParasitic;
+    view.pixels.push_back(projected[i].pixel.cast<float>());
+    view.states.push_back(use[i] ? (supported[i] ? 2 : 1) : 0);
+  }
+  view.considered = view.support.tested;
+  view.matched = view.support.supported;
+  view.weight_sum = view.matched;
+  const double units = std::min(1.0, std::max(options_.edgelet_spacing_px, 1.0) / eo.dependence_px);
+  const double tests = std::max<std::size_t>(1, assembly_.InspectedPartIndices().size());
+  view.log10_nfa = Log10Nfa(view.support.tested, view.support.supported, view.support.chance, units, tests);
+  if (view.support.tested > 0) view.matched_ratio = static_cast<double>(view.support.supported) / view.support.tested;
+
+  // Evidence of absence: edgelets of the other parts that this element hides at its
+  // nominal placement, whose search lines lie wholly on the element, and that nothing
+  // else would hide without it.
+  const Rigid3 world_from_cam = cam_from_world.Inverse();
+  std::vector<ProjectedEdgelet> hidden_by_element;
+  {
+    std::vector<ProjectedEdgelet> candidates;
+    std::vector<Ray3> rays;
+    std::vector<float> limits;
+    for (std::size_t q = 0; q < assembly_.parts.size(); ++q) {
+      if (static_cast<int>(q) == part_index) continue;
+      const Part& other = assembly_.parts[q];
+      for (const ProjectedEdgelet& e :
+           ProjectEdgelets(part_edgelets[q], other.world_from_part, camera, cam_from_world, options_.filter)) {
+        if (!e.in_image) continue;
+        double distance = 0;
+        rays.push_back(RayTo(camera, world_from_cam, *raycaster_, e.point_in_world, &distance));
+        limits.push_back(static_cast<float>(VisibilityLimit(distance, options_.filter)));
+        candidates.push_back(e);
+      }
+    }
+    RayQuery only;
+    only.only_parts = {part_index};
+    const std::vector<RayHit> by_element = raycaster_->Cast(rays, only);
+    std::vector<Ray3> kept_rays;
+    std::vector<float> kept_limits;
+    std::vector<ProjectedEdgelet> kept;
+    for (std::size_t k = 0; k < rays.size(); ++k) {
+      if (!(by_element[k].hit() && by_element[k].distance < limits[k])) continue;
+      kept.push_back(candidates[k]);
+      kept_rays.push_back(rays[k]);
+      kept_limits.push_back(limits[k]);
+    }
+    if (!kept.empty()) {
+      RayQuery without;
+      without.hidden_parts = {part_index};
+      const std::vector<RayHit> others = raycaster_->Cast(kept_rays, without);
+      // Search lines (a little longer than the support's) must see only the element.
+      std::vector<Ray3> line_rays;
+      std::vector<std::size_t> line_start;
+      std::vector<Eigen::Vector2i> pixels;
+      std::vector<std::size_t> visible;
+      for (std::size_t k = 0; k < kept.size(); ++k) {
+        if (others[k].hit() && others[k].distance < kept_limits[k]) continue;  // hidden by something else too
+        visible.push_back(k);
+        line_start.push_back(line_rays.size());
+        SearchLinePixels(kept[k], eo.search_px + 2.0, camera.width(), camera.height(), &pixels);
+        for (const auto& px : pixels) {
+          const Ray3 in_cam = camera.Unproject(px.cast<double>());
+          Ray3 ray{world_from_cam * in_cam.origin, world_from_cam.Rotate(in_cam.direction)};
+          if (camera.model() == CameraModel::kTelecentric) {
+            const double back = raycaster_->world_bounds().diagonal().norm() + 1.0 +
+                                (raycaster_->world_bounds().center() - world_from_cam.translation()).norm();
+            ray.origin -= back * ray.direction;
+          }
+          line_rays.push_back(ray);
+        }
+      }
+      line_start.push_back(line_rays.size());
+      const std::vector<RayHit> line_hits = raycaster_->Cast(line_rays);
+      for (std::size_t j = 0; j < visible.size(); ++j) {
+        bool covered = line_start[j + 1] > line_start[j];
+        for (std::size_t r = line_start[j]; r < line_start[j + 1] && covered; ++r)
+          covered = line_hits[r].hit() && line_hits[r].part == part_index;
+        if (covered) hidden_by_element.push_back(kept[visible[j]]);
+      }
+    }
+  }
+  view.absence = CountSupport(evidence, hidden_by_element, std::vector<std::uint8_t>(hidden_by_element.size(), 1), eo);
+  view.absence_log10_nfa =
+      view.absence.tested > 0 ? Log10Nfa(view.absence.tested, view.absence.supported, view.absence.chance, units, tests) : 0;
+  view.decision = view.support.tested < options_.min_considered ? Decision::kUninspectable
+                  : view.log10_nfa < options_.log10_nfa          ? Decision::kOk
+                                                                 : Decision::kNok;
+  return view;
+}
+
 std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_id, const cv::Mat& grey,
                                                         const Camera& camera, const Rigid3& believed,
-                                                        ViewInspection* view) const {
+                                                        ViewInspection* view, ViewState* state) const {
   const auto start = std::chrono::steady_clock::now();
-  const ImageEdges edges = DetectEdges(grey, options_.canny);
+  const bool paper = options_.decision == DecisionRule::kPaper;
+  // The paper's rule matches Canny edges; the a contrario rule (and its pose refinement)
+  // uses the contrast-invariant edges.
+  std::shared_ptr<const GradientEvidence> evidence;
+  ImageEdges edges;
+  if (paper) {
+    edges = DetectEdges(grey, options_.canny);
+  } else {
+    evidence = std::make_shared<const GradientEvidence>(ComputeGradientEvidence(grey, options_.evidence));
+    edges = evidence->AsImageEdges();
+  }
   std::vector<std::vector<Edgelet>> part_edgelets(assembly_.parts.size());
   tbb::parallel_for(std::size_t{0}, assembly_.parts.size(),
                     [&](std::size_t p) { part_edgelets[p] = ViewEdgelets(static_cast<int>(p), camera, believed); });
@@ -117,7 +285,8 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
       cv::Mat smaller;
       cv::pyrDown(level, smaller);
       level = smaller;
-      coarse.push_back(DetectEdges(level, options_.canny));
+      coarse.push_back(paper ? DetectEdges(level, options_.canny)
+                             : ComputeGradientEvidence(level, options_.evidence).AsImageEdges());
     }
     for (const auto& e : coarse) pyramid.push_back(&e);
   }
@@ -127,7 +296,7 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
   // edges. An edgelet with no edge there (a crease between faces of one shade) cannot be
   // expected in the image either.
   std::unique_ptr<ImageEdges> expected;
-  if (options_.expected_contrast) {
+  if (paper && options_.expected_contrast) {
     RenderOptions render;
     render.depth = render.part_id = render.triangle_id = render.normal = false;
     const RenderBuffers buffers = Render(*raycaster_, camera, refinement.cam_from_world, render);
@@ -140,13 +309,22 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
   tbb::parallel_for(std::size_t{0}, elements.size(), [&](std::size_t e) {
     // The edgelets chosen at the believed pose (silhouettes move by far less than their
     // spacing between the believed and the refined pose).
-    out[e] = InspectElement(elements[e], view_id, edges, expected.get(), part_edgelets[static_cast<std::size_t>(elements[e])],
-                            camera, refinement.cam_from_world);
+    const int index = elements[e];
+    out[e] = paper ? InspectElement(index, view_id, edges, expected.get(), part_edgelets[static_cast<std::size_t>(index)],
+                                    camera, refinement.cam_from_world)
+                   : InspectElementAContrario(index, view_id, *evidence, part_edgelets, camera, refinement.cam_from_world);
   });
   if (view) {
     view->id = view_id;
     view->refinement = refinement;
+    view->noise = evidence ? evidence->median_noise : 0.0;
     view->seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  if (state) {
+    state->id = view_id;
+    state->camera = camera;
+    state->cam_from_world = refinement.cam_from_world;
+    state->evidence = evidence;
   }
   return out;
 }
@@ -174,30 +352,248 @@ void FuseElementViews(ElementResult* element, const AssemblyInspectionOptions& o
                           : Decision::kNok;
 }
 
-AssemblyInspectionResult AssemblyInspector::InspectDataset(const Dataset& dataset,
-                                                           const std::function<void(int, int)>& progress) const {
+AssemblyInspectionResult AssemblyInspector::InspectImages(const std::string& dataset_name,
+                                                          const std::vector<ViewInput>& inputs,
+                                                          const std::function<void(int, int)>& progress) const {
   AssemblyInspectionResult result;
-  result.dataset = dataset.assembly.name;
-  const std::vector<int> elements = assembly_.InspectedPartIndices();
-  for (int index : elements) {
+  result.dataset = dataset_name;
+  for (int index : assembly_.InspectedPartIndices()) {
     ElementResult element;
     element.name = assembly_.parts[static_cast<std::size_t>(index)].name;
     element.part = index;
     result.elements.push_back(element);
   }
-  const int total = static_cast<int>(dataset.views.views.size());
+  std::vector<ViewState> states(inputs.size());
   int done = 0;
-  for (const View& view : dataset.views.views) {
-    const cv::Mat grey = dataset.LoadImage(view);
+  for (std::size_t v = 0; v < inputs.size(); ++v) {
+    const ViewInput& input = inputs[v];
     ViewInspection inspection;
     std::vector<ElementView> views =
-        InspectView(view.id, grey, dataset.views.CameraOf(view), view.cam_from_world, &inspection);
+        InspectView(input.id, input.grey, input.camera, input.believed_cam_from_world, &inspection, &states[v]);
     for (std::size_t e = 0; e < views.size(); ++e) result.elements[e].views.push_back(std::move(views[e]));
     result.views.push_back(inspection);
-    if (progress) progress(++done, total);
+    if (progress) progress(++done, static_cast<int>(inputs.size()));
   }
-  for (ElementResult& element : result.elements) FuseElementViews(&element, options_);
+  DecideElements(&result, states);
   return result;
+}
+
+AssemblyInspectionResult AssemblyInspector::InspectDataset(const Dataset& dataset,
+                                                           const std::function<void(int, int)>& progress) const {
+  std::vector<ViewInput> inputs;
+  for (const View& view : dataset.views.views)
+    inputs.push_back({view.id, dataset.LoadImage(view), dataset.views.CameraOf(view), view.cam_from_world});
+  return InspectImages(dataset.assembly.name, inputs, progress);
+}
+
+void AssemblyInspector::DecideElements(AssemblyInspectionResult* result, const std::vector<ViewState>& states) const {
+  if (options_.decision == DecisionRule::kPaper) {
+    for (ElementResult& element : result->elements) FuseElementViews(&element, options_);
+    return;
+  }
+  tbb::parallel_for(std::size_t{0}, result->elements.size(),
+                    [&](std::size_t e) { DecideAContrario(&result->elements[e], states); });
+}
+
+namespace {
+
+std::string Fixed(double value, int digits = 1) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), "%.*f", digits, value);
+  return buffer;
+}
+
+std::string Percent(double share) { return Fixed(100 * share, 0) + " %"; }
+
+}  // namespace
+
+void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vector<ViewState>& states) const {
+  const Part& part = assembly_.parts[static_cast<std::size_t>(element->part)];
+  const EvidenceOptions& eo = options_.evidence;
+  const double units = std::min(1.0, std::max(options_.edgelet_spacing_px, 1.0) / eo.dependence_px);
+  const double tests =
+      static_cast<double>(std::max<std::size_t>(1, assembly_.InspectedPartIndices().size())) * std::max<std::size_t>(1, states.size());
+  element->tolerance_mm = part.tolerance_mm > 0 ? part.tolerance_mm : options_.tolerance_mm;
+  element->tolerance_deg = part.tolerance_deg > 0 ? part.tolerance_deg : options_.tolerance_deg;
+  // Pool the views: counts add, the chance level is the tested-weighted mean.
+  SupportCount support, absence;
+  double chance = 0, absence_chance = 0;
+  std::vector<ElementPoseView> pose_views;
+  element->inspectable_views = 0;
+  for (std::size_t v = 0; v < element->views.size(); ++v) {
+    const ElementView& view = element->views[v];
+    if (view.absence.tested > 0) {
+      absence.tested += view.absence.tested;
+      absence.supported += view.absence.supported;
+      absence_chance += view.absence.chance * view.absence.tested;
+    }
+    if (view.decision == Decision::kUninspectable) continue;
+    ++element->inspectable_views;
+    support.tested += view.support.tested;
+    support.supported += view.support.supported;
+    chance += view.support.chance * view.support.tested;
+    const ViewState& state = states[v];
+    pose_views.push_back({&state.camera, state.cam_from_world, state.evidence.get()});
+  }
+  support.chance = support.tested > 0 ? chance / support.tested : 1.0;
+  absence.chance = absence.tested > 0 ? absence_chance / absence.tested : 1.0;
+  element->support = support;
+  element->absence = absence;
+  element->log10_nfa = Log10Nfa(support.tested, support.supported, support.chance, units, tests);
+  element->absence_log10_nfa =
+      absence.tested > 0 ? Log10Nfa(absence.tested, absence.supported, absence.chance, units, tests) : 0.0;
+  element->matched_ratio = support.tested > 0 ? static_cast<double>(support.supported) / support.tested : 0;
+
+  ElementPoseContext context;
+  context.raycaster = raycaster_.get();
+  context.part = element->part;
+  context.model = models_[static_cast<std::size_t>(element->part)].get();
+  context.mesh = part.mesh.get();
+  context.nominal_world_from_part = part.world_from_part;
+  context.view_edgelets = options_.ViewEdgelets();
+  context.filter = options_.filter;
+  context.evidence = eo;
+  context.tests = tests;
+  auto within = [&](const ElementPoseResult& pose) {
+    return (pose.offset_mm <= element->tolerance_mm && pose.offset_deg <= element->tolerance_deg) ||
+           pose.symmetric_offset_mm <= options_.symmetric_tolerance_mm;
+  };
+  auto share = [](const PlacementSupport& s) { return ShareBeyondChance(s.tested, s.supported, s.chance); };
+  auto offset_text = [](const ElementPoseResult& pose) {
+    return Fixed(pose.offset_mm) + " mm, " + Fixed(pose.offset_deg) + " deg (+- " + Fixed(pose.sigma_mm) + " mm, " +
+           Fixed(pose.sigma_deg) + " deg)";
+  };
+  auto decide = [&](Decision decision, const std::string& reason, const std::string& explanation) {
+    element->decision = decision;
+    element->reason = reason;
+    element->explanation = explanation;
+  };
+
+  const bool absent = element->absence_log10_nfa < options_.log10_nfa &&
+                     ShareBeyondChance(absence) >= options_.min_absence_share;
+  const std::string absence_text = "context edges it should hide are seen (" + std::to_string(absence.supported) +
+                                   " of " + std::to_string(absence.tested) + ", " +
+                                   Percent(ShareBeyondChance(absence)) + " beyond chance, log10 NFA " +
+                                   Fixed(element->absence_log10_nfa) + ")";
+  if (pose_views.empty()) {
+    element->support_share = 0;
+    if (absent)
+      decide(Decision::kNok, "missing", absence_text);
+    else
+      decide(Decision::kUninspectable,
+             "too little of its outline is visible in any view (" + std::to_string(options_.min_considered) +
+                 " edgelets needed in a view) and no context edge it hides can be checked",
+             "");
+    return;
+  }
+  // The local fit from the nominal placement; the judged placement is the better of the
+  // two when the fit stays within tolerance.
+  ElementPoseOptions local = options_.element_pose;
+  local.global_search = false;
+  local.wide_iterations = 0;  // near the nominal placement: the narrow search only
+  local.bound_mm = element->tolerance_mm;  // the best placement within tolerance
+  local.bound_deg = element->tolerance_deg;
+  const ElementPoseResult pose = MeasureElementPose(context, pose_views, local);
+  element->local_pose = pose;
+  element->pose = pose;
+  // A fit chooses the best of many placements: its false alarms count each placement
+  // it could tell apart within the bounds (a pixel's worth of motion at the element).
+  double mm_per_px = std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d centre = part.world_from_part * part.mesh->bounding_box().center();
+  for (const ElementPoseView& view : pose_views) {
+    const double depth = std::max(1.0, (view.cam_from_world * centre).z());
+    mm_per_px = std::min(mm_per_px, view.camera->model() == CameraModel::kTelecentric ? 1.0 / view.camera->fx()
+                                                                                      : depth / view.camera->fx());
+  }
+  const double radius = 0.5 * part.mesh->bounding_box().diagonal().norm();
+  const double cells_t = 1 + 2 * element->tolerance_mm / mm_per_px;
+  const double cells_r = 1 + 2 * element->tolerance_deg * std::numbers::pi / 180 * radius / mm_per_px;
+  const double log10_placements = 3 * std::log10(cells_t) + 3 * std::log10(cells_r);
+  PlacementSupport judged = pose.nominal;
+  Rigid3 judged_world_from_part = part.world_from_part;
+  if (pose.measured && pose.best.log10_nfa + log10_placements < judged.log10_nfa) {
+    judged = pose.best;
+    judged.log10_nfa += log10_placements;
+    judged_world_from_part = pose.world_from_part;
+  }
+  element->support_share = share(judged);
+  const bool significant = judged.log10_nfa < options_.log10_nfa;
+  const std::string figures = Percent(element->support_share) + " of the outline supported beyond chance (" +
+                              std::to_string(judged.supported) + " of " + std::to_string(judged.tested) +
+                              " edgelets, chance " + Percent(judged.chance) + ", log10 NFA " +
+                              Fixed(judged.log10_nfa) + ")";
+  // Is the outline explained better elsewhere? The bounded search runs unless the
+  // element is already well supported where it should be.
+  if (options_.element_pose.enabled && options_.element_pose.global_search &&
+      element->support_share < options_.search_below_share) {
+    const ElementPoseResult global = MeasureElementPose(context, pose_views, options_.element_pose);
+    element->global_pose = global;
+    if (global.measured && !within(global) && share(global.best) >= options_.min_support_share) {
+      // Only the edgelets that tell the two placements apart can decide between them: the
+      // found placement's own ones must be supported beyond what the judged placement's
+      // own ones are (their rate, or chance).
+      const PlacementContrast contrast = ContrastPlacements(context, pose_views, global.world_from_part,
+                                                            judged_world_from_part, eo.search_px + 1.0);
+      const SupportCount& found = contrast.a_only;
+      const SupportCount& here = contrast.b_only;
+      const double here_rate = (here.supported + 1.0) / (here.tested + 2.0);
+      const double gain = Log10Nfa(found.tested, found.supported, std::max(found.chance, here_rate), units, tests) +
+                          std::log10(std::max(1, global.starts)) + log10_placements;
+      element->contrast = contrast;
+      element->contrast_log10_nfa = gain;
+      // Two ways the found placement wins: its own edgelets are supported beyond the
+      // judged one's, by a margin (an effect, not only a significance); or the judged
+      // placement's own edgelets are at chance level while the found one's are not worse.
+      const double found_rate = static_cast<double>(found.supported) / std::max(1, found.tested);
+      const double here_rate_raw = static_cast<double>(here.supported) / std::max(1, here.tested);
+      const double effect = (found_rate - here_rate_raw) / (1 - std::min(0.99, found.chance));
+      const double here_nfa = Log10Nfa(here.tested, here.supported, here.chance, units, tests);
+      const bool beyond = found.tested >= options_.min_considered && gain < options_.log10_nfa &&
+                          effect >= options_.min_contrast_effect;
+      const bool here_unseen = here.tested >= options_.min_considered && here_nfa >= options_.log10_nfa &&
+                               found_rate >= here_rate_raw;
+      if (beyond || here_unseen) {
+        element->pose = global;
+        element->support_share = share(global.best);
+        decide(Decision::kNok, "misplaced",
+               "its outline is found " + offset_text(global) + " from the nominal pose: " +
+                   Percent(share(global.best)) + " supported there against " + Percent(share(judged)) +
+                   " at the nominal pose; the edgelets that differ are supported " +
+                   Percent(static_cast<double>(found.supported) / std::max(1, found.tested)) + " there against " +
+                   Percent(static_cast<double>(here.supported) / std::max(1, here.tested)) + " (log10 NFA " +
+                   Fixed(gain) + ")");
+        return;
+      }
+    }
+  }
+  if (absent) {
+    if (significant && element->support_share >= options_.min_support_share)
+      decide(Decision::kNok, "wrong_shape", absence_text + ", although " + figures);
+    else
+      decide(Decision::kNok, "missing", absence_text + "; " + figures);
+    return;
+  }
+  if (significant && element->support_share >= options_.min_support_share) {
+    decide(Decision::kOk, "", figures + (pose.measured ? "; measured offset " + offset_text(pose) : ""));
+    return;
+  }
+  if (significant) {
+    decide(Decision::kUninspectable,
+           "its outline is supported beyond chance but too little (" + Percent(element->support_share) +
+               ") to vouch for it, and nothing shows it absent or elsewhere",
+           figures);
+    return;
+  }
+  // At chance level: would a conform element have shown? If an outline supported at the
+  // minimum share would have been significant, its absence is evidence enough.
+  const double expected = judged.tested * (judged.chance + options_.min_support_share * (1 - judged.chance));
+  const double conform_nfa = Log10Nfa(judged.tested, expected, judged.chance, units, tests);
+  if (conform_nfa < options_.log10_nfa) {
+    decide(Decision::kNok, "missing", "its outline is at chance level: " + figures);
+    return;
+  }
+  decide(Decision::kUninspectable,
+         "its outline is at chance level and too short in the views to tell presence from absence", figures);
 }
 
 }  // namespace cadinspect

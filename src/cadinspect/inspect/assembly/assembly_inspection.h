@@ -1,22 +1,27 @@
 // Assembly conformity (paper 000 §4): is every element present and correctly mounted?
 //
 // Per view: the believed pose is refined on the context's edges (localize/); for each
-// element its edgelets (static + silhouette) are projected, filtered (hidden, parasitic:
-// compare/), matched to Canny edges along their normals; the element's view figures are
-// the weighted matched ratio (sum of match weights over considered edgelets) and the
-// Shape Context similarity between the considered edgelets and the matched edges.
+// element its edgelets (static + silhouette) are projected and filtered (hidden,
+// parasitic: compare/). Two decision rules (docs/INSPECTION.md):
 //
-// Decision per view: uninspectable when fewer than min_considered edgelets are
-// considered; ok when matched_ratio >= matched_th and similarity >= similarity_th; nok
-// otherwise.
+// The paper's rule (`DecisionRule::kPaper`): edgelets are matched to Canny edges along
+// their normals; the element's view figures are the weighted matched ratio (sum of
+// match weights over considered edgelets) and the Shape Context similarity between the
+// considered edgelets and the matched edges. Per view: uninspectable when fewer than
+// min_considered edgelets are considered; ok when matched_ratio >= matched_th and
+// similarity >= similarity_th; nok otherwise. Fusion: the views where the element is
+// inspectable are pooled (sum of match weights over the sum of considered edgelets;
+// similarity weighted by considered edgelets) and the same thresholds applied.
 //
-// Multi-view fusion (always, not only handheld as in the paper): the views where the
-// element is inspectable are pooled: the fused matched ratio is the sum of all their
-// match weights over the sum of their considered edgelets, and the fused similarity is
-// the mean of the views' similarities weighted by their considered edgelets. The fused
-// decision applies the same thresholds; with no inspectable view it is uninspectable.
-// Pooling lets a view that sees much of the element count for more than one that barely
-// sees it, and a single bad view cannot veto several good ones nor the reverse.
+// The a contrario rule (`DecisionRule::kAContrario`, the default): an edgelet is
+// supported where the image's gradient orientation agrees with its projected normal and
+// the gradient stands above the image's own noise level (compare/gradient_evidence);
+// the count of supported edgelets is judged against the local chance level (the same
+// edgelets displaced in the same image) as a number of false alarms. Context edges that
+// the element hides at its nominal pose, seen nevertheless, are evidence of absence.
+// The element's own pose is measured on its edgelets over all its views
+// (localize/element_pose) and compared with its tolerance. The decision then has a
+// reason: ok, nok (missing, misplaced, wrong_shape) or uninspectable with a sentence.
 #pragma once
 
 #include <opencv2/core.hpp>
@@ -28,6 +33,7 @@
 #include <vector>
 
 #include "cadinspect/compare/edgelet_matching.h"
+#include "cadinspect/compare/gradient_evidence.h"
 #include "cadinspect/compare/image_edges.h"
 #include "cadinspect/compare/shape_context.h"
 #include "cadinspect/compare/view_edgelets.h"
@@ -35,12 +41,18 @@
 #include "cadinspect/geometry/edgelets.h"
 #include "cadinspect/io/dataset.h"
 #include "cadinspect/localize/edge_pose_refinement.h"
+#include "cadinspect/localize/element_pose.h"
 #include "cadinspect/render/raycaster.h"
 
 namespace cadinspect {
 
 enum class Decision { kOk, kNok, kUninspectable };
 std::string ToString(Decision decision);  // "ok", "nok", "uninspectable"
+
+enum class DecisionRule { kPaper, kAContrario };
+std::string ToString(DecisionRule rule);  // "paper", "acontrario"
+// InputError naming `key` unless text is "paper" or "acontrario".
+DecisionRule DecisionRuleFromString(const std::string& text, const std::string& key);
 
 struct AssemblyInspectionOptions {
   EdgeletOptions edgelets;            // crease angle and sampling along the CAD's edges
@@ -54,6 +66,17 @@ struct AssemblyInspectionOptions {
   double matched_th = 0.4;            // weighted matched ratio needed for ok
   double similarity_th = 0.7;         // Shape Context similarity (0..1) needed for ok
   int min_considered = 20;            // fewer considered edgelets in a view: uninspectable there
+  DecisionRule decision = DecisionRule::kAContrario;  // which rule decides (the paper's is the baseline)
+  EvidenceOptions evidence;           // a contrario: contrast-invariant support and its chance level
+  ElementPoseOptions element_pose;    // a contrario: the element's own pose over its views
+  double log10_nfa = 0.0;             // a contrario: support is significant below this log10 of false alarms (0: NFA < 1)
+  double min_support_share = 0.3;     // a contrario: share of the outline that must be supported beyond chance for a conform shape
+  double min_absence_share = 0.4;     // a contrario: share of the hidden context edges seen beyond chance that shows absence
+  double search_below_share = 0.6;    // a contrario: the bounded pose search runs when the share at tolerance is below this
+  double tolerance_mm = 2.0;          // default per-part tolerances (assembly.json may give its own)
+  double tolerance_deg = 5.0;
+  double symmetric_tolerance_mm = 0.6;  // a measured pose whose edges lie this close to the nominal ones (mean) is the same placement (symmetry)
+  double min_contrast_effect = 0.3;   // a pose beyond tolerance wins when its own edgelets are supported this much more (beyond chance) than the judged pose's
   bool expected_contrast = false;     // consider only edgelets that show an edge in the CAD rendered at the pose
   double expected_contrast_search_px = 2.0;  // how near that rendered edge must be
 
@@ -75,8 +98,13 @@ struct ElementView {
   double weight_sum = 0;     // sum of match weights
   double matched_ratio = 0;  // weight_sum / considered
   double similarity = 0;
+  // The a contrario rule's evidence at the nominal placement (0 under the paper's rule).
+  SupportCount support;             // element edgelets: tested, supported, chance level
+  double log10_nfa = 0;             // of that support, with this view alone
+  SupportCount absence;             // context edgelets the element hides, seen nevertheless
+  double absence_log10_nfa = 0;
   // For drawing: every in-image edgelet's pixel and state (0 not considered, 1
-  // considered and unmatched, 2 matched).
+  // considered and unmatched, 2 matched / supported).
   std::vector<Eigen::Vector2f> pixels;
   std::vector<std::uint8_t> states;
 };
@@ -89,12 +117,43 @@ struct ElementResult {
   double similarity = 0;
   int inspectable_views = 0;
   std::vector<ElementView> views;
+  // The a contrario rule.
+  std::string reason;               // nok: missing, misplaced, wrong_shape; uninspectable: a sentence
+  std::string explanation;          // one sentence with the figures behind the decision
+  SupportCount support;             // pooled over the inspectable views, at the nominal placement
+  double log10_nfa = 0;
+  SupportCount absence;             // pooled hidden-context evidence
+  double absence_log10_nfa = 0;
+  double support_share = 0;         // share of the outline supported beyond chance at the placement judged
+  ElementPoseResult pose;           // the measured placement reported (pose.measured)
+  ElementPoseResult local_pose;     // the fit from the nominal placement
+  ElementPoseResult global_pose;    // the bounded search (when it ran: global_pose.starts > 1)
+  PlacementContrast contrast;       // the edgelets telling the found placement (a) from the judged one (b) apart
+  double contrast_log10_nfa = 0;    // of the found placement's own edgelets against the judged one's rate
+  double tolerance_mm = 0, tolerance_deg = 0;  // the tolerances applied
 };
 
 struct ViewInspection {
   std::string id;
   PoseRefinementResult refinement;
   double seconds = 0;  // inspection time of the view, image decoding excluded
+  double noise = 0;    // a contrario: median gradient noise level of the image
+};
+
+// What the element-level steps need of a view once it has been inspected.
+struct ViewState {
+  std::string id;
+  Camera camera;
+  Rigid3 cam_from_world;  // refined
+  std::shared_ptr<const GradientEvidence> evidence;  // a contrario only
+};
+
+// One image to inspect.
+struct ViewInput {
+  std::string id;
+  cv::Mat grey;
+  Camera camera;
+  Rigid3 believed_cam_from_world;
 };
 
 struct AssemblyInspectionResult {
@@ -109,7 +168,16 @@ class AssemblyInspector {
 
   // One view: returns the element views (one per inspected part, assembly order).
   std::vector<ElementView> InspectView(const std::string& view_id, const cv::Mat& grey, const Camera& camera,
-                                       const Rigid3& believed_cam_from_world, ViewInspection* view) const;
+                                       const Rigid3& believed_cam_from_world, ViewInspection* view,
+                                       ViewState* state = nullptr) const;
+
+  // After every view: each element's decision (the paper's fusion, or the a contrario
+  // rule with the element poses measured over the views in `states`).
+  void DecideElements(AssemblyInspectionResult* result, const std::vector<ViewState>& states) const;
+
+  // Every image, then the decisions. progress(done, total) after each view.
+  AssemblyInspectionResult InspectImages(const std::string& dataset_name, const std::vector<ViewInput>& views,
+                                         const std::function<void(int, int)>& progress = {}) const;
 
   // Every view of a dataset, fused. progress(done, total) after each view.
   AssemblyInspectionResult InspectDataset(const Dataset& dataset,
@@ -128,6 +196,10 @@ class AssemblyInspector {
   ElementView InspectElement(int part, const std::string& view_id, const ImageEdges& edges,
                              const ImageEdges* expected, const std::vector<Edgelet>& edgelets, const Camera& camera,
                              const Rigid3& cam_from_world) const;
+  ElementView InspectElementAContrario(int part, const std::string& view_id, const GradientEvidence& evidence,
+                                       const std::vector<std::vector<Edgelet>>& part_edgelets, const Camera& camera,
+                                       const Rigid3& cam_from_world) const;
+  void DecideAContrario(ElementResult* element, const std::vector<ViewState>& states) const;
 
   Assembly assembly_;
   AssemblyInspectionOptions options_;
@@ -135,7 +207,7 @@ class AssemblyInspector {
   std::vector<std::shared_ptr<const EdgeletModel>> models_;
 };
 
-// The fusion rule above, for one element's views.
+// The paper's fusion rule above, for one element's views.
 void FuseElementViews(ElementResult* element, const AssemblyInspectionOptions& options);
 
 }  // namespace cadinspect

@@ -17,9 +17,20 @@ struct SweepRun {
   AssemblyInspectionOptions options;
 };
 
+struct SweepScene {
+  double exposure = 1.0;     // the simulated camera's exposure (0.3: dim light)
+  double specular = -1;      // when >= 0, every true part's specular weight (shiny parts)
+};
+
 SweepRun InspectSimulated(const Assembly& nominal, const std::vector<PartDefect>& defects, double tracking_error_px,
-                     std::uint64_t seed, const AssemblyInspectionOptions& options = {}) {
-  const TrueScene scene = MakeTrueScene(nominal, defects);
+                          std::uint64_t seed, const AssemblyInspectionOptions& options = {},
+                          const SweepScene& look = {}) {
+  TrueScene scene = MakeTrueScene(nominal, defects);
+  if (look.specular >= 0)
+    for (Part& part : scene.assembly.parts) {
+      part.material.specular = look.specular;
+      part.material.shininess = 60;
+    }
   OrbitOptions orbit;
   orbit.count = 3;
   const ViewSet planned = MakeOrbitViews(nominal, DefaultInspectionCamera(), orbit);
@@ -27,23 +38,17 @@ SweepRun InspectSimulated(const Assembly& nominal, const std::vector<PartDefect>
   station.seed = seed;
   station.tracking_error_px = tracking_error_px;
   station.camera.blur_sigma_px = 0.6;
+  station.camera.exposure = look.exposure;
   const SimulatedViews simulated = SimulateViews(nominal, scene, planned, station);
   const AssemblyInspector inspector(nominal, options);
   SweepRun run;
   run.options = inspector.options();
-  run.result.dataset = nominal.name;
-  for (int index : nominal.InspectedPartIndices()) {
-    ElementResult element;
-    element.name = nominal.parts[static_cast<std::size_t>(index)].name;
-    element.part = index;
-    run.result.elements.push_back(element);
-  }
+  std::vector<ViewInput> inputs;
   for (std::size_t v = 0; v < simulated.views.views.size(); ++v) {
     const View& view = simulated.views.views[v];
-    auto views = inspector.InspectView(view.id, simulated.images[v], simulated.views.CameraOf(view), view.cam_from_world, nullptr);
-    for (std::size_t e = 0; e < views.size(); ++e) run.result.elements[e].views.push_back(views[e]);
+    inputs.push_back({view.id, simulated.images[v], simulated.views.CameraOf(view), view.cam_from_world});
   }
-  for (auto& element : run.result.elements) FuseElementViews(&element, run.options);
+  run.result = inspector.InspectImages(nominal.name, inputs);
   return run;
 }
 
@@ -54,8 +59,8 @@ const ElementResult& Find(const SweepRun& run, const std::string& name) {
 }
 
 std::string Describe(const ElementResult& e) {
-  return e.name + ": " + ToString(e.decision) + " ratio " + std::to_string(e.matched_ratio) + " similarity " +
-         std::to_string(e.similarity);
+  return e.name + ": " + ToString(e.decision) + " " + e.reason + " (" + e.explanation + ") ratio " +
+         std::to_string(e.matched_ratio) + " similarity " + std::to_string(e.similarity);
 }
 
 class SweepTest : public ::testing::Test {
@@ -72,7 +77,7 @@ class SweepTest : public ::testing::Test {
     for (const std::string& item : items) {
       const std::string name = item.substr(0, item.find(':'));
       const ElementResult& e = Find(run, name);
-      EXPECT_NE(e.decision, Decision::kOk) << item << " not detected: " << Describe(e);
+      EXPECT_EQ(e.decision, Decision::kNok) << item << " not detected: " << Describe(e);
     }
   }
   Assembly nominal_;
@@ -83,10 +88,44 @@ TEST_F(SweepTest, ConformElementsWithPoseErrorUpTo3PxAreNotNok) {
     const SweepRun run = InspectSimulated(nominal_, {}, error, 11);
     for (const auto& e : run.result.elements) {
       EXPECT_EQ(e.decision, Decision::kOk) << "pose error " << error << " px: " << Describe(e);
-      EXPECT_GE(e.matched_ratio, run.options.matched_th);
-      EXPECT_GE(e.similarity, run.options.similarity_th);
+      EXPECT_GE(e.support_share, run.options.min_support_share) << Describe(e);
+      EXPECT_LT(e.log10_nfa, run.options.log10_nfa) << Describe(e);
     }
   }
+}
+
+// The paper's rule stays selectable, with its own figures.
+TEST_F(SweepTest, PaperRuleConformElementsAreOk) {
+  AssemblyInspectionOptions paper;
+  paper.decision = DecisionRule::kPaper;
+  const SweepRun run = InspectSimulated(nominal_, {}, 1.5, 11, paper);
+  for (const auto& e : run.result.elements) {
+    EXPECT_EQ(e.decision, Decision::kOk) << Describe(e);
+    EXPECT_GE(e.matched_ratio, run.options.matched_th);
+    EXPECT_GE(e.similarity, run.options.similarity_th);
+    EXPECT_TRUE(e.reason.empty());
+  }
+}
+
+TEST_F(SweepTest, ConformElementsUnderDimLightAreNotNok) {
+  SweepScene dim;
+  dim.exposure = 0.3;
+  const SweepRun run = InspectSimulated(nominal_, {}, 1.5, 13, {}, dim);
+  for (const auto& e : run.result.elements) EXPECT_NE(e.decision, Decision::kNok) << "exposure 0.3: " << Describe(e);
+  // The paper's fixed Canny thresholds lose them (the reason for the new rule).
+  AssemblyInspectionOptions paper;
+  paper.decision = DecisionRule::kPaper;
+  const SweepRun baseline = InspectSimulated(nominal_, {}, 1.5, 13, paper, dim);
+  int paper_nok = 0;
+  for (const auto& e : baseline.result.elements) paper_nok += e.decision == Decision::kNok;
+  EXPECT_GT(paper_nok, 0);
+}
+
+TEST_F(SweepTest, ConformShinyElementsAreNotNok) {
+  SweepScene shiny;
+  shiny.specular = 0.9;
+  const SweepRun run = InspectSimulated(nominal_, {}, 1.5, 17, {}, shiny);
+  for (const auto& e : run.result.elements) EXPECT_NE(e.decision, Decision::kNok) << "specular 0.9: " << Describe(e);
 }
 
 TEST_F(SweepTest, MissingElementsAreDetected) {
@@ -125,11 +164,10 @@ TEST_F(SweepTest, RotationsOf30And90DegAreDetected) {
   }
 }
 
-// NOT YET MET (issue 3 stays open): wrong parts, 3 mm moves and 10 deg turns keep most of
-// an element's edges in place, and today their fused weighted matched ratio (0.40-0.59 on
-// this sample) overlaps with that of conform elements (0.60-0.78) at the paper's default
-// thresholds. Run with --gtest_also_run_disabled_tests to see the figures.
-TEST_F(SweepTest, DISABLED_SubtleDefectsAreDetected) {
+// Wrong parts, 3 mm moves and 10 deg turns keep most of an element's edges in place: the
+// paper's matched ratio could not separate them from conform elements (0.40-0.59 against
+// 0.60-0.78); the measured element pose against its tolerance does.
+TEST_F(SweepTest, SubtleDefectsAreDetected) {
   std::vector<std::string> wrong, moved;
   for (const auto& name : Elements()) {
     wrong.push_back(name + ":wrong");
@@ -144,9 +182,10 @@ TEST_F(SweepTest, DISABLED_SubtleDefectsAreDetected) {
 // between faces of one shade) are not considered, so conform elements of the simulated
 // station, whose lighting is the renderer's, match nearly all that is left.
 TEST_F(SweepTest, ExpectedContrastLeavesOutEdgeletsTheCadCannotShow) {
-  AssemblyInspectionOptions with;
+  AssemblyInspectionOptions with, plain_options;
+  plain_options.decision = with.decision = DecisionRule::kPaper;
   with.expected_contrast = true;
-  const SweepRun plain = InspectSimulated(nominal_, {}, 1.5, 5);
+  const SweepRun plain = InspectSimulated(nominal_, {}, 1.5, 5, plain_options);
   const SweepRun checked = InspectSimulated(nominal_, {}, 1.5, 5, with);
   for (std::size_t e = 0; e < plain.result.elements.size(); ++e) {
     const ElementResult& a = plain.result.elements[e];
@@ -156,6 +195,33 @@ TEST_F(SweepTest, ExpectedContrastLeavesOutEdgeletsTheCadCannotShow) {
     int low_contrast = 0;
     for (const ElementView& view : b.views) low_contrast += view.low_contrast;
     EXPECT_GT(low_contrast, 0) << b.name;
+  }
+}
+
+// The measured element pose: simulated moves and turns are reported within 1 mm and 2
+// degrees of the truth (box-centre distance and angle of the relative rotation).
+TEST_F(SweepTest, MeasuredOffsetsMatchTheTruth) {
+  std::vector<std::string> asymmetric;
+  for (const auto& item : TurnedAsymmetric(Elements(), "0")) asymmetric.push_back(item.substr(0, item.find(':')));
+  ASSERT_GE(asymmetric.size(), 3u);
+  for (const char* defect : {"moved:3,0,0", "moved:0,6,0", "moved:6,8,0", "moved:12,16,0", "turned:10", "turned:30"}) {
+    std::vector<std::string> items;
+    for (const auto& name : asymmetric) items.push_back(name + ":" + defect);
+    const std::vector<PartDefect> defects = ParseDefectList(items, nominal_);
+    const SweepRun run = InspectSimulated(nominal_, defects, 1.0, 23);
+    for (const PartDefect& d : defects) {
+      const ElementResult& e = Find(run, d.part);
+      const Part& part = nominal_.GetPart(d.part);
+      const Eigen::Vector3d centre = part.mesh->bounding_box().center();
+      const Rigid3 truth = part.world_from_part * d.part_from_moved;
+      const double true_mm = (truth * centre - part.world_from_part * centre).norm();
+      const double true_deg = truth.RotationAngleTo(part.world_from_part) * 180 / std::numbers::pi;
+      ASSERT_TRUE(e.pose.measured) << d.part << " " << defect << ": " << Describe(e);
+      EXPECT_NEAR(e.pose.offset_mm, true_mm, 1.0) << d.part << " " << defect << ": " << Describe(e);
+      EXPECT_NEAR(e.pose.offset_deg, true_deg, 2.0) << d.part << " " << defect << ": " << Describe(e);
+      EXPECT_EQ(e.decision, Decision::kNok) << d.part << " " << defect << ": " << Describe(e);
+      EXPECT_GT(e.pose.sigma_mm, 0) << d.part;
+    }
   }
 }
 

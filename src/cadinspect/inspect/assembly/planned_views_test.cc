@@ -22,21 +22,14 @@ int InspectInto(const Assembly& nominal, const TrueScene& scene, const ViewSet& 
   station.seed = seed;
   const SimulatedViews simulated = SimulateViews(nominal, scene, planned, station);
   const AssemblyInspector inspector(nominal);
-  std::vector<ElementResult> elements;
-  for (int index : nominal.InspectedPartIndices()) {
-    ElementResult element;
-    element.name = nominal.parts[static_cast<std::size_t>(index)].name;
-    elements.push_back(element);
-  }
+  std::vector<ViewInput> inputs;
   for (std::size_t v = 0; v < simulated.views.views.size(); ++v) {
     const View& view = simulated.views.views[v];
-    auto views = inspector.InspectView(view.id, simulated.images[v], simulated.views.CameraOf(view),
-                                       view.cam_from_world, nullptr);
-    for (std::size_t e = 0; e < views.size(); ++e) elements[e].views.push_back(views[e]);
+    inputs.push_back({view.id, simulated.images[v], simulated.views.CameraOf(view), view.cam_from_world});
   }
+  std::vector<ElementResult> elements = inspector.InspectImages(nominal.name, inputs).elements;
   int uninspectable = 0;
   for (ElementResult& element : elements) {
-    FuseElementViews(&element, inspector.options());
     const PartState state = simulated.truth.parts.at(element.name).state;
     confusion->Add(IsDefective(state), element.decision != Decision::kOk, element.decision == Decision::kUninspectable);
     uninspectable += element.decision == Decision::kUninspectable;

@@ -1,0 +1,192 @@
+#include "cadinspect/compare/gradient_evidence.h"
+
+#include <opencv2/imgproc.hpp>
+#include <tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "cadinspect/util/check.h"
+#include "cadinspect/util/error.h"
+
+namespace cadinspect {
+
+void EvidenceOptions::Check() const {
+  if (!(blur_sigma_px >= 0 && blur_sigma_px <= 10)) throw InputError("<options>", "evidence.blur_sigma_px", "expected 0..10");
+  if (noise_tile_px < 8 || noise_tile_px > 1024) throw InputError("<options>", "evidence.noise_tile_px", "expected 8..1024");
+  if (!(noise_quantile > 0 && noise_quantile < 1)) throw InputError("<options>", "evidence.noise_quantile", "expected 0 < q < 1");
+  if (!(min_noise > 0)) throw InputError("<options>", "evidence.min_noise", "expected > 0");
+  if (!(k_sigma > 0)) throw InputError("<options>", "evidence.k_sigma", "expected > 0");
+  if (!(search_px >= 0 && search_px <= 50)) throw InputError("<options>", "evidence.search_px", "expected 0..50 px");
+  if (!(orientation_tolerance_deg > 0 && orientation_tolerance_deg < 90))
+    throw InputError("<options>", "evidence.orientation_tolerance_deg", "expected 0 < angle < 90");
+  if (chance_shifts_px.empty() && chance_turns_deg.empty())
+    throw InputError("<options>", "evidence.chance_shifts_px", "expected at least one displacement or turn");
+  for (double s : chance_shifts_px)
+    if (!(s > search_px)) throw InputError("<options>", "evidence.chance_shifts_px", "expected each > search_px");
+  for (double t : chance_turns_deg)
+    if (!(t > orientation_tolerance_deg && t < 180 - orientation_tolerance_deg))
+      throw InputError("<options>", "evidence.chance_turns_deg", "expected each between the tolerance and 180 - it");
+  if (!(dependence_px > 0)) throw InputError("<options>", "evidence.dependence_px", "expected > 0");
+  if (!(min_chance > 0 && min_chance < 1)) throw InputError("<options>", "evidence.min_chance", "expected 0 < p < 1");
+}
+
+GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOptions& options) {
+  options.Check();
+  CADINSPECT_CHECK(grey.type() == CV_8UC1 && !grey.empty()) << "an 8-bit grey image";
+  GradientEvidence out;
+  cv::Mat smooth;
+  if (options.blur_sigma_px > 0)
+    cv::GaussianBlur(grey, smooth, cv::Size(0, 0), options.blur_sigma_px, options.blur_sigma_px, cv::BORDER_REPLICATE);
+  else
+    smooth = grey;
+  cv::Sobel(smooth, out.gx, CV_32F, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
+  cv::Sobel(smooth, out.gy, CV_32F, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE);
+  cv::magnitude(out.gx, out.gy, out.magnitude);
+  const int width = grey.cols, height = grey.rows, tile = options.noise_tile_px;
+  const int tiles_x = (width + tile - 1) / tile, tiles_y = (height + tile - 1) / tile;
+  // Rayleigh: the q-quantile of the magnitude is sigma * sqrt(-2 ln(1 - q)).
+  const double rayleigh = std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile));
+  cv::Mat tiles(tiles_y, tiles_x, CV_32F);
+  tbb::parallel_for(0, tiles_y * tiles_x, [&](int t) {
+    const int ty = t / tiles_x, tx = t % tiles_x;
+    std::vector<float> values;
+    const int x0 = tx * tile, y0 = ty * tile, x1 = std::min(width, x0 + tile), y1 = std::min(height, y0 + tile);
+    values.reserve(static_cast<std::size_t>((x1 - x0) * (y1 - y0)));
+    for (int y = y0; y < y1; ++y) {
+      const float* row = out.magnitude.ptr<float>(y);
+      values.insert(values.end(), row + x0, row + x1);
+    }
+    const auto q = values.begin() + static_cast<std::ptrdiff_t>(options.noise_quantile * (values.size() - 1));
+    std::nth_element(values.begin(), q, values.end());
+    tiles.at<float>(ty, tx) = static_cast<float>(std::max(options.min_noise, *q / rayleigh));
+  });
+  {
+    std::vector<float> all(tiles.begin<float>(), tiles.end<float>());
+    std::nth_element(all.begin(), all.begin() + static_cast<std::ptrdiff_t>(all.size() / 2), all.end());
+    out.median_noise = all[all.size() / 2];
+  }
+  // Bilinear between tile centres (cv::resize aligns the centres of the two grids).
+  cv::resize(tiles, out.noise, cv::Size(width, height), 0, 0, cv::INTER_LINEAR);
+  // Non-maximum suppression across the gradient, above k_sigma noise levels.
+  out.edges = cv::Mat::zeros(height, width, CV_8U);
+  const float k = static_cast<float>(options.k_sigma);
+  const float tan22 = 0.41421356f, tan67 = 2.41421356f;
+  tbb::parallel_for(1, height - 1, [&](int y) {
+    const float* m = out.magnitude.ptr<float>(y);
+    const float* mu = out.magnitude.ptr<float>(y - 1);
+    const float* md = out.magnitude.ptr<float>(y + 1);
+    const float* gx = out.gx.ptr<float>(y);
+    const float* gy = out.gy.ptr<float>(y);
+    const float* noise = out.noise.ptr<float>(y);
+    std::uint8_t* e = out.edges.ptr<std::uint8_t>(y);
+    for (int x = 1; x < width - 1; ++x) {
+      const float v = m[x];
+      if (v <= k * noise[x]) continue;
+      const float ax = std::abs(gx[x]), ay = std::abs(gy[x]);
+      float a, b;
+      if (ay <= tan22 * ax) {  // horizontal gradient: compare left and right
+        a = m[x - 1];
+        b = m[x + 1];
+      } else if (ay >= tan67 * ax) {  // vertical gradient
+        a = mu[x];
+        b = md[x];
+      } else if ((gx[x] > 0) == (gy[x] > 0)) {  // along the main diagonal
+        a = mu[x - 1];
+        b = md[x + 1];
+      } else {
+        a = mu[x + 1];
+        b = md[x - 1];
+      }
+      if (v >= a && v > b) e[x] = 255;
+    }
+  });
+  return out;
+}
+
+double SupportOffset(const GradientEvidence& evidence, const Eigen::Vector2d& pixel, const Eigen::Vector2d& normal,
+                     double search_px, double cos_tolerance) {
+  const int n = static_cast<int>(std::floor(search_px));
+  const int width = evidence.width(), height = evidence.height();
+  for (int step = 0; step <= 2 * n; ++step) {
+    const int k = (step % 2 == 1) ? (step + 1) / 2 : -(step / 2);
+    const Eigen::Vector2d q = pixel + k * normal;
+    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+    if (x < 0 || y < 0 || x >= width || y >= height || !evidence.IsEdge(x, y)) continue;
+    const double gx = evidence.gx.at<float>(y, x), gy = evidence.gy.at<float>(y, x);
+    const double g = evidence.magnitude.at<float>(y, x);
+    if (g <= 0) continue;
+    if (std::abs(gx * normal.x() + gy * normal.y()) / g >= cos_tolerance) return k;
+  }
+  return std::numeric_limits<double>::quiet_NaN();
+}
+
+SupportCount CountSupport(const GradientEvidence& evidence, const std::vector<ProjectedEdgelet>& edgelets,
+                          const std::vector<std::uint8_t>& use, const EvidenceOptions& options,
+                          std::vector<std::uint8_t>* supported_out) {
+  CADINSPECT_CHECK(use.size() == edgelets.size()) << "one use flag per edgelet";
+  const double cos_tolerance = std::cos(options.orientation_tolerance_deg * std::numbers::pi / 180.0);
+  SupportCount count;
+  if (supported_out) supported_out->assign(edgelets.size(), 0);
+  std::vector<Eigen::Rotation2Dd> turns;
+  for (double t : options.chance_turns_deg) turns.emplace_back(t * std::numbers::pi / 180.0);
+  auto supported = [&](const Eigen::Vector2d& p, const Eigen::Vector2d& n) {
+    return !std::isnan(SupportOffset(evidence, p, n, options.search_px, cos_tolerance));
+  };
+  for (std::size_t i = 0; i < edgelets.size(); ++i) {
+    if (!use[i]) continue;
+    const ProjectedEdgelet& e = edgelets[i];
+    ++count.tested;
+    if (supported(e.pixel, e.normal)) {
+      ++count.supported;
+      if (supported_out) (*supported_out)[i] = 1;
+    }
+    for (double s : options.chance_shifts_px)
+      for (double sign : {-1.0, 1.0}) {
+        const Eigen::Vector2d p = e.pixel + sign * s * e.normal;
+        if (p.x() < 0 || p.y() < 0 || p.x() > evidence.width() - 1 || p.y() > evidence.height() - 1) continue;
+        ++count.chance_tested;
+        count.chance_supported += supported(p, e.normal);
+      }
+    for (const auto& turn : turns) {
+      ++count.chance_tested;
+      count.chance_supported += supported(e.pixel, turn * e.normal);
+    }
+  }
+  // Laplace's rule keeps a chance level of 0 out of a region where nothing was seen.
+  count.chance = std::max(options.min_chance, (count.chance_supported + 1.0) / (count.chance_tested + 2.0));
+  return count;
+}
+
+double ShareBeyondChance(int tested, int supported, double chance) {
+  if (tested <= 0) return 0;
+  return std::clamp((static_cast<double>(supported) / tested - chance) / (1 - chance), 0.0, 1.0);
+}
+
+double Log10BinomialTail(int n, int k, double p) {
+  if (k <= 0) return 0.0;
+  if (k > n) return -std::numeric_limits<double>::infinity();
+  p = std::clamp(p, 1e-12, 1 - 1e-12);
+  const double lp = std::log(p), lq = std::log1p(-p);
+  auto log_term = [&](int i) {
+    return std::lgamma(n + 1.0) - std::lgamma(i + 1.0) - std::lgamma(n - i + 1.0) + i * lp + (n - i) * lq;
+  };
+  // Sum from k upwards in log space; the terms fall geometrically past the mode.
+  const double first = log_term(k);
+  double sum = 1.0;  // relative to exp(first)
+  for (int i = k + 1; i <= n; ++i) {
+    const double r = std::exp(log_term(i) - first);
+    sum += r;
+    if (i > n * p && r < 1e-14 * sum) break;
+  }
+  return std::min(0.0, (first + std::log(sum)) / std::log(10.0));
+}
+
+double Log10Nfa(double tested, double supported, double chance, double units_per_edgelet, double tests) {
+  const int n = static_cast<int>(std::lround(tested * units_per_edgelet));
+  const int k = static_cast<int>(std::lround(supported * units_per_edgelet));
+  return std::log10(std::max(1.0, tests)) + Log10BinomialTail(n, k, chance);
+}
+
+}  // namespace cadinspect
