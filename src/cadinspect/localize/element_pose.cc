@@ -260,6 +260,30 @@ PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std
   return support;
 }
 
+std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
+                                            const Rigid3& world_from_part) {
+  std::array<SupportCount, 8> cells{};
+  std::array<double, 8> chance{};
+  const Eigen::Vector3f centre = context.mesh->bounding_box().center().cast<float>();
+  for (const ElementPoseView& view : views) {
+    const ViewProjection p = ProjectAt(context, view, world_from_part, context.evidence.search_px);
+    for (int cell = 0; cell < 8; ++cell) {
+      std::vector<std::uint8_t> use(p.projected.size(), 0);
+      for (std::size_t i = 0; i < use.size(); ++i) {
+        if (p.status[i] != EdgeletStatus::kConsidered) continue;
+        const Eigen::Vector3f d = p.edgelets[i].point - centre;
+        use[i] = ((d.x() > 0) | (d.y() > 0) << 1 | (d.z() > 0) << 2) == cell;
+      }
+      const SupportCount count = CountSupport(*view.evidence, p.projected, use, context.evidence);
+      cells[cell].tested += count.tested;
+      cells[cell].supported += count.supported;
+      chance[cell] += count.chance * count.tested;
+    }
+  }
+  for (int cell = 0; cell < 8; ++cell) cells[cell].chance = cells[cell].tested > 0 ? chance[cell] / cells[cell].tested : 1.0;
+  return cells;
+}
+
 PlacementContrast ContrastPlacements(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
                                      const Rigid3& a_world_from_part, const Rigid3& b_world_from_part,
                                      double distance_px) {

@@ -22,6 +22,7 @@
 // independent), as one-sigma translation (mm) and rotation (degrees).
 #pragma once
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -38,7 +39,7 @@ namespace cadinspect {
 struct ElementPoseOptions {
   bool enabled = true;                    // measure element poses
   int iterations = 12;                    // Gauss-Newton iterations per start
-  double search_px = 14;                  // search half length of the first iterations
+  double search_px = 30;                  // search half length of the first iterations
   double final_search_px = 4;             // and of the last ones
   int wide_iterations = 6;                // iterations with the wide search
   double orientation_tolerance_deg = 25;  // gradient vs normal
@@ -46,7 +47,7 @@ struct ElementPoseOptions {
   int min_edgelets = 12;                  // fewer matched edgelets over all views: no fit from this start
   bool global_search = true;              // the starts below, not only the nominal one
   std::vector<double> start_turns_deg = {30, 90, 180};  // about each box axis, both ways (180 once)
-  std::vector<double> start_shifts_mm = {10};           // along each box axis, both ways
+  std::vector<double> start_shifts_mm = {10, 20};       // along each box axis, both ways
   double max_translation_mm = 40;         // fits that move the centre farther are dropped
   // A bounded fit (0: unbounded): the placement stays within this distance (mm) and
   // angle (degrees) of its start, the best fit within a tolerance.
@@ -107,6 +108,12 @@ ElementPoseResult MeasureElementPose(const ElementPoseContext& context, const st
 // search; visibility and parasitic filtering at that placement).
 PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
                                     const Rigid3& world_from_part);
+
+// Support of the element's edgelets at a placement per octant of its bounding box (the
+// part-frame octant of each edgelet's point about the box centre), summed over the
+// views: where on the element its outline is seen and where not.
+std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
+                                            const Rigid3& world_from_part);
 
 // The edgelets that tell two placements apart, and their support: in each view, the
 // considered edgelets of placement `a` with no considered edgelet of `b` within

@@ -55,6 +55,9 @@ void AssemblyInspectionOptions::Check() const {
   if (!(tolerance_mm > 0)) throw InputError("<options>", "tolerance_mm", "expected > 0 mm");
   if (!(tolerance_deg > 0 && tolerance_deg <= 180)) throw InputError("<options>", "tolerance_deg", "expected (0, 180] degrees");
   if (!(symmetric_tolerance_mm >= 0)) throw InputError("<options>", "symmetric_tolerance_mm", "expected >= 0 mm");
+  if (!(min_misplaced_share > 0 && min_misplaced_share < 1))
+    throw InputError("<options>", "min_misplaced_share", "expected 0 < share < 1");
+  if (!(min_share_gain >= 0 && min_share_gain <= 1)) throw InputError("<options>", "min_share_gain", "expected 0..1");
   if (!(min_contrast_effect >= 0 && min_contrast_effect <= 1))
     throw InputError("<options>", "min_contrast_effect", "expected 0..1");
 }
@@ -522,13 +525,44 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
                               std::to_string(judged.supported) + " of " + std::to_string(judged.tested) +
                               " edgelets, chance " + Percent(judged.chance) + ", log10 NFA " +
                               Fixed(judged.log10_nfa) + ")";
+  // The best placement within tolerance lies on the tolerance's edge: fit without bounds
+  // from there. A fit that settles beyond tolerance (by more than twice its uncertainty)
+  // and is supported clearly better than the best placement within tolerance measures a
+  // small misplacement (a few millimetres, a few degrees).
+  const bool on_bound = pose.measured && (pose.offset_mm >= 0.95 * element->tolerance_mm ||
+                                          pose.offset_deg >= 0.95 * element->tolerance_deg);
+  // The measured offset reported is the fit without bounds from the nominal placement
+  // (the bounded one only judges); the bounded one when they agree.
+  ElementPoseResult unbounded = pose;
+  if (on_bound && options_.element_pose.enabled) {
+    ElementPoseOptions free = local;
+    free.bound_mm = free.bound_deg = 0;
+    unbounded = MeasureElementPose(context, pose_views, free);
+    if (unbounded.measured) element->pose = unbounded;
+  }
+  if (on_bound && significant && options_.element_pose.enabled) {
+    const bool beyond_mm = unbounded.offset_mm - element->tolerance_mm > 2 * unbounded.sigma_mm;
+    const bool beyond_deg = unbounded.offset_deg - element->tolerance_deg > 2 * unbounded.sigma_deg;
+    if (unbounded.measured && !within(unbounded) && (beyond_mm || beyond_deg) &&
+        share(unbounded.best) - share(judged) >= options_.min_share_gain &&
+        share(unbounded.best) >= options_.min_misplaced_share) {
+      element->pose = unbounded;
+      element->support_share = share(unbounded.best);
+      decide(Decision::kNok, "misplaced",
+             "its outline fits best " + offset_text(unbounded) + " from the nominal pose, " +
+                 Percent(share(unbounded.best)) + " supported there against " + Percent(share(judged)) +
+                 " at the best pose within tolerance (" + Fixed(element->tolerance_mm) + " mm, " +
+                 Fixed(element->tolerance_deg) + " deg)");
+      return;
+    }
+  }
   // Is the outline explained better elsewhere? The bounded search runs unless the
   // element is already well supported where it should be.
   if (options_.element_pose.enabled && options_.element_pose.global_search &&
       element->support_share < options_.search_below_share) {
     const ElementPoseResult global = MeasureElementPose(context, pose_views, options_.element_pose);
     element->global_pose = global;
-    if (global.measured && !within(global) && share(global.best) >= options_.min_support_share) {
+    if (global.measured && !within(global) && share(global.best) >= options_.min_misplaced_share) {
       // Only the edgelets that tell the two placements apart can decide between them: the
       // found placement's own ones must be supported beyond what the judged placement's
       // own ones are (their rate, or chance).
@@ -552,7 +586,7 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
                           effect >= options_.min_contrast_effect;
       const bool here_unseen = here.tested >= options_.min_considered && here_nfa >= options_.log10_nfa &&
                                found_rate >= here_rate_raw;
-      if (beyond || here_unseen) {
+      if ((beyond || here_unseen) && share(global.best) - share(judged) >= options_.min_share_gain) {
         element->pose = global;
         element->support_share = share(global.best);
         decide(Decision::kNok, "misplaced",
@@ -573,8 +607,26 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
       decide(Decision::kNok, "missing", absence_text + "; " + figures);
     return;
   }
+  if (significant && element->support_share >= options_.min_support_share && options_.min_octant_share > 0) {
+    // The shape: a part of the element (an octant of its box holding a fair share of the
+    // outline) whose outline is at chance level while the rest is well seen is not the
+    // CAD's shape (a shorter leg, a missing flange).
+    const std::array<SupportCount, 8> octants = SupportByOctant(context, pose_views, judged_world_from_part);
+    for (int cell = 0; cell < 8; ++cell) {
+      const SupportCount& c = octants[static_cast<std::size_t>(cell)];
+      if (c.tested < std::max<double>(options_.min_considered, options_.octant_min_fraction * judged.tested)) continue;
+      const double cell_share = ShareBeyondChance(c);
+      if (cell_share < options_.min_octant_share) {
+        decide(Decision::kNok, "wrong_shape",
+               "one part of its outline (box octant " + std::to_string(cell) + ", " + std::to_string(c.tested) +
+                   " edgelets) is supported only " + Percent(cell_share) + " beyond chance while the whole is " +
+                   figures);
+        return;
+      }
+    }
+  }
   if (significant && element->support_share >= options_.min_support_share) {
-    decide(Decision::kOk, "", figures + (pose.measured ? "; measured offset " + offset_text(pose) : ""));
+    decide(Decision::kOk, "", figures + (element->pose.measured ? "; measured offset " + offset_text(element->pose) : ""));
     return;
   }
   if (significant) {
