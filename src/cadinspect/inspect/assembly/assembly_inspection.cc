@@ -57,7 +57,7 @@ void AssemblyInspectionOptions::Check() const {
   if (!(symmetric_tolerance_mm >= 0)) throw InputError("<options>", "symmetric_tolerance_mm", "expected >= 0 mm");
   if (!(min_misplaced_share > 0 && min_misplaced_share < 1))
     throw InputError("<options>", "min_misplaced_share", "expected 0 < share < 1");
-  if (!(min_share_gain >= 0 && min_share_gain <= 1)) throw InputError("<options>", "min_share_gain", "expected 0..1");
+  if (!(min_share_gain >= -1 && min_share_gain <= 1)) throw InputError("<options>", "min_share_gain", "expected -1..1");
   if (!(min_contrast_effect >= 0 && min_contrast_effect <= 1))
     throw InputError("<options>", "min_contrast_effect", "expected 0..1");
 }
@@ -458,8 +458,10 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   context.evidence = eo;
   context.tests = tests;
   auto within = [&](const ElementPoseResult& pose) {
-    return (pose.offset_mm <= element->tolerance_mm && pose.offset_deg <= element->tolerance_deg) ||
-           pose.symmetric_offset_mm <= options_.symmetric_tolerance_mm;
+    // The box centre's move is what it is; a turn that maps the element's edges onto
+    // themselves (a symmetry) is no turn.
+    return pose.offset_mm <= element->tolerance_mm &&
+           (pose.offset_deg <= element->tolerance_deg || pose.symmetric_offset_mm <= options_.symmetric_tolerance_mm);
   };
   auto share = [](const PlacementSupport& s) { return ShareBeyondChance(s.tested, s.supported, s.chance); };
   auto offset_text = [](const ElementPoseResult& pose) {

@@ -77,7 +77,7 @@ struct AssemblyInspectionOptions {
   double tolerance_deg = 5.0;
   double symmetric_tolerance_mm = 0.6;  // a measured pose whose edges lie this close to the nominal ones (mean) is the same placement (symmetry)
   double min_misplaced_share = 0.5;   // a contrario: misplaced only where the outline is supported like a conform element's (share beyond chance)
-  double min_share_gain = 0.1;       // a fit beyond tolerance wins when its share beats the best within tolerance by this
+  double min_share_gain = 0.1;        // a fit beyond tolerance wins when its share beats the best within tolerance by this (negative: may fall short by that much)
   double min_octant_share = 0.0;      // a contrario: an octant of the element's box whose outline is supported less than this is missing (wrong_shape; 0: off)
   double octant_min_fraction = 0.1;   // ... counted when it holds at least this fraction of the tested edgelets
   double min_contrast_effect = 0.3;   // a pose beyond tolerance wins when its own edgelets are supported this much more (beyond chance) than the judged pose's

@@ -170,8 +170,8 @@ TEST_F(SweepTest, RotationsOf30And90DegAreDetected) {
 // share gain for fits beyond tolerance separate them; conform elements stay ok.
 AssemblyInspectionOptions ExactCadOptions() {
   AssemblyInspectionOptions options;
-  options.min_octant_share = 0.1;
-  options.min_share_gain = 0.05;
+  options.min_octant_share = 0.15;
+  options.min_share_gain = -0.05;  // the measured offset decides, where the support is about as good
   return options;
 }
 

@@ -21,7 +21,11 @@ int InspectInto(const Assembly& nominal, const TrueScene& scene, const ViewSet& 
   StationOptions station;
   station.seed = seed;
   const SimulatedViews simulated = SimulateViews(nominal, scene, planned, station);
-  const AssemblyInspector inspector(nominal);
+  // The planner's figures were set and measured with the paper's decision rule; this
+  // compares views, not rules, so it keeps that rule.
+  AssemblyInspectionOptions options;
+  options.decision = DecisionRule::kPaper;
+  const AssemblyInspector inspector(nominal, options);
   std::vector<ViewInput> inputs;
   for (std::size_t v = 0; v < simulated.views.views.size(); ++v) {
     const View& view = simulated.views.views[v];
