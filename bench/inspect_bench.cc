@@ -38,7 +38,23 @@ double TimeViews(const AssemblyInspector& inspector, const SimulatedViews& sim, 
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     if (result.elements.empty()) std::abort();
     for (const auto& e : result.elements)
-      if (e.decision != Decision::kOk) std::fprintf(stderr, "warning: %s is %s\n", e.name.c_str(), ToString(e.decision).c_str());
+      if (e.decision != Decision::kOk && i == 0)
+        std::fprintf(stderr, "warning: %s is %s %s: %s\n", e.name.c_str(), ToString(e.decision).c_str(), e.reason.c_str(),
+                     e.explanation.c_str());
+    if (i >= warmup) times.push_back(seconds);
+  }
+  return Median(times);
+}
+
+// The per-view stage alone (evidence, pose refinement, edgelets, support, hidden context).
+double TimeViewStage(const AssemblyInspector& inspector, const SimulatedViews& sim, int runs, int warmup) {
+  const View& view = sim.views.views[0];
+  std::vector<double> times;
+  for (int i = 0; i < warmup + runs; ++i) {
+    const auto start = std::chrono::steady_clock::now();
+    const auto result = inspector.InspectView(view.id, sim.images[0], sim.views.CameraOf(view), view.cam_from_world, nullptr);
+    const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (result.empty()) std::abort();
     if (i >= warmup) times.push_back(seconds);
   }
   return Median(times);
@@ -79,11 +95,31 @@ int main(int argc, char** argv) {
   paper_plain.refine.enabled = false;
   const AssemblyInspector paper_no_refine(nominal, paper_plain);
   const double t_new = TimeViews(new_rule, sim, runs, warmup);
+  const double t_new_view = TimeViewStage(new_rule, sim, runs, warmup);
   const double t_paper = TimeViews(paper_rule, sim, runs, warmup);
   const double t_plain = TimeViews(paper_no_refine, sim, runs, warmup);
   std::printf("image=1920x1080 elements=%zu parts=%zu triangles=%zu\n", nominal.InspectedPartIndices().size(),
               nominal.parts.size(), nominal.TriangleCount());
   std::printf("acontrario_view_median_s=%.4f\n", t_new);
+  std::printf("acontrario_view_stage_median_s=%.4f\n", t_new_view);
+  {
+    std::vector<double> evidence_times, canny_times;
+    for (int i = 0; i < warmup + runs; ++i) {
+      auto start = std::chrono::steady_clock::now();
+      const GradientEvidence evidence = ComputeGradientEvidence(sim.images[0], acontrario.evidence);
+      const double e = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      start = std::chrono::steady_clock::now();
+      const ImageEdges edges = DetectEdges(sim.images[0], paper.canny);
+      const double c = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      if (evidence.edges.empty() || edges.edges.empty()) std::abort();
+      if (i >= warmup) {
+        evidence_times.push_back(e);
+        canny_times.push_back(c);
+      }
+    }
+    std::printf("acontrario_evidence_median_s=%.4f\n", Median(evidence_times));
+    std::printf("paper_canny_median_s=%.4f\n", Median(canny_times));
+  }
   std::printf("paper_view_median_s=%.4f\n", t_paper);
   std::printf("paper_view_no_refine_median_s=%.4f\n", t_plain);
   std::printf("acontrario_over_paper=%.2f\n", t_new / t_paper);

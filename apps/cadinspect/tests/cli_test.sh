@@ -51,6 +51,19 @@ check render-unknown-part 2 'hide.*no part named' -- "$bin" render "$work/ds" --
 check simulate-bad-defect 2 'defect' -- "$bin" simulate --sample 3 --defect nope:missing --out "$work/ds3"
 check simulate-neither 2 'assembly/--sample' -- "$bin" simulate --out "$work/ds4"
 
+# inspect and evaluate: the a contrario rule by default, the paper's on request
+check inspect 0 'elements: .* nok' -- "$bin" inspect "$work/ds" --out "$work/insp"
+check inspect-explanation 0 '"explanation"' -- grep '"explanation"' "$work/insp/result.json"
+check inspect-rule 0 '"decision_rule": "acontrario"' -- grep '"decision_rule"' "$work/insp/result.json"
+check inspect-paper 0 'matched' -- "$bin" inspect "$work/ds" --out "$work/insp_paper" --decision paper
+check inspect-bad-rule 2 'decision' -- "$bin" inspect "$work/ds" --out "$work/insp2" --decision guess
+check evaluate-both 0 'total \(paper\)' -- "$bin" evaluate --decision both "$work/ds"
+check evaluate-decided 0 'decided .*elements, TP' -- "$bin" evaluate "$work/ds"
+check evaluate-json 0 '"decided"' -- "$bin" evaluate --json "$work/ds"
+cp -r "$work/ds" "$work/tol"
+sed -i '0,/"inspect": true/s/"inspect": true/"inspect": true, "tolerance_mm": -1/' "$work/tol/assembly.json"
+check assembly-bad-tolerance 2 'tolerance_mm.*> 0 mm' -- "$bin" inspect "$work/tol" --out "$work/insp3"
+
 # bad input names the file and the key
 cp -r "$work/ds" "$work/bad"
 sed -i '0,/"inspect"/s/"inspect"/"inspekt"/' "$work/bad/assembly.json"

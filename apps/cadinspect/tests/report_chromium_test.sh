@@ -53,9 +53,12 @@ if [ $rc -eq 0 ] && [ "$rows" -eq "$elements" ]; then
 else
   fail "the rendered page shows $rows element rows, expected $elements (chromium exit $rc)"; tail -5 "$work/dom.log" | sed 's/^/  | /'
 fi
-# The page as Chromium parsed it: one image per view (--orbit 2), nothing external.
-images=$(grep -o '<img ' "$work/dom.html" | wc -l)
-[ "$images" -eq 2 ] && pass "the page has one image per view" || fail "the page has $images images, expected 2"
+# The page as Chromium parsed it: one view image per view (--orbit 2), a close-up per
+# view for each non-conforming element, nothing external.
+images=$(grep -o '<img class="view"' "$work/dom.html" | wc -l)
+[ "$images" -eq 2 ] && pass "the page has one view image per view" || fail "the page has $images view images, expected 2"
+closeups=$(grep -o '<img alt="close-up of ' "$work/dom.html" | wc -l)
+[ "$closeups" -ge 1 ] && pass "the page has close-ups of the non-conforming elements ($closeups)" || fail "the page has no close-up"
 if grep -qE 'https?://|src="file' "$work/dom.html"; then fail "the page refers to external resources"; else pass "the page is self-contained"; fi
 # Non-conforming elements first: bolt_1 is missing, so the first row is not ok.
 first=$(grep -o '<tr class="element">.*' "$work/dom.html" | head -1 | grep -oE 'badge (ok|nok|uninspectable)' | head -1)

@@ -157,23 +157,36 @@ TEST(FilterTest, SparseRaysGiveTheSameAnswerAsDenseContextImages) {
   EXPECT_GT(considered, 500);
 }
 
+// Two boxes seen from above, the front one covering the back one's left edge.
+struct TwoBoxes {
+  static Assembly Make() {
+    Assembly assembly;
+    Part back;
+    back.name = "back";
+    back.mesh = std::make_shared<const Mesh>(MakeCenteredBox({40, 40, 10}));
+    back.inspect = true;
+    assembly.AddPart(back);
+    Part front = back;
+    front.name = "front";
+    front.mesh = std::make_shared<const Mesh>(MakeCenteredBox({30, 60, 10}));
+    front.world_from_part = Rigid3::Translation({-20, 0, 30});
+    assembly.AddPart(front);
+    return assembly;
+  }
+  Assembly assembly = Make();
+  Raycaster raycaster{assembly};
+  Camera camera = Camera::Pinhole(400, 400, 500, 500, 199.5, 199.5);
+  Rigid3 cam_from_world = Rigid3::LookAt({0, 0, 300}, {0, 0, 0}, {0, 1, 0});
+  EdgeletModel model = ComputeEdgeletModel(*assembly.parts[0].mesh);
+};
+
 TEST(FilterTest, AnEdgeletBehindAnotherPartIsHidden) {
-  // Two boxes, the front one covering the back one's left edge.
-  Assembly assembly;
-  Part back;
-  back.name = "back";
-  back.mesh = std::make_shared<const Mesh>(MakeCenteredBox({40, 40, 10}));
-  back.inspect = true;
-  assembly.AddPart(back);
-  Part front = back;
-  front.name = "front";
-  front.mesh = std::make_shared<const Mesh>(MakeCenteredBox({30, 60, 10}));
-  front.world_from_part = Rigid3::Translation({-20, 0, 30});
-  assembly.AddPart(front);
-  const Raycaster raycaster(assembly);
-  const Camera camera = Camera::Pinhole(400, 400, 500, 500, 199.5, 199.5);
-  const Rigid3 cam_from_world = Rigid3::LookAt({0, 0, 300}, {0, 0, 0}, {0, 1, 0});
-  const EdgeletModel model = ComputeEdgeletModel(*back.mesh);
+  const TwoBoxes boxes;
+  const Raycaster& raycaster = boxes.raycaster;
+  const Camera& camera = boxes.camera;
+  const Rigid3& cam_from_world = boxes.cam_from_world;
+  const EdgeletModel& model = boxes.model;
+  const Part& back = boxes.assembly.parts[0];
   FilterOptions filter;
   const auto projected = ProjectEdgelets(model.static_edgelets, back.world_from_part, camera, cam_from_world, filter);
   const auto status = FilterEdgelets(raycaster, camera, cam_from_world, 0, projected, 12, filter);
@@ -190,23 +203,14 @@ TEST(FilterTest, AnEdgeletBehindAnotherPartIsHidden) {
 }
 
 TEST(FilterTest, AtAMovedPlacementTheElementsOwnSurfaceMovesWithIt) {
-  // As above; then the back box is lifted above the front one: nothing hides its top
-  // edges any more, while its own top still hides its bottom edges.
-  Assembly assembly;
-  Part back;
-  back.name = "back";
-  back.mesh = std::make_shared<const Mesh>(MakeCenteredBox({40, 40, 10}));
-  back.inspect = true;
-  assembly.AddPart(back);
-  Part front = back;
-  front.name = "front";
-  front.mesh = std::make_shared<const Mesh>(MakeCenteredBox({30, 60, 10}));
-  front.world_from_part = Rigid3::Translation({-20, 0, 30});
-  assembly.AddPart(front);
-  const Raycaster raycaster(assembly);
-  const Camera camera = Camera::Pinhole(400, 400, 500, 500, 199.5, 199.5);
-  const Rigid3 cam_from_world = Rigid3::LookAt({0, 0, 300}, {0, 0, 0}, {0, 1, 0});
-  const EdgeletModel model = ComputeEdgeletModel(*back.mesh);
+  // The back box lifted above the front one: nothing hides its top edges any more,
+  // while its own top still hides its bottom edges.
+  const TwoBoxes boxes;
+  const Raycaster& raycaster = boxes.raycaster;
+  const Camera& camera = boxes.camera;
+  const Rigid3& cam_from_world = boxes.cam_from_world;
+  const EdgeletModel& model = boxes.model;
+  const Part& back = boxes.assembly.parts[0];
   FilterOptions filter;
   const auto projected = ProjectEdgelets(model.static_edgelets, back.world_from_part, camera, cam_from_world, filter);
   EXPECT_EQ(FilterEdgeletsAtPose(raycaster, camera, cam_from_world, 0, Rigid3(), projected, 12, filter),

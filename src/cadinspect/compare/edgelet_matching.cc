@@ -41,20 +41,9 @@ std::vector<EdgeletStatus> Visibility(const Raycaster& raycaster, const Camera& 
   std::vector<float> limits;
   for (std::size_t i = 0; i < edgelets.size(); ++i) {
     if (!edgelets[i].in_image) continue;
-    const Eigen::Vector3d p = edgelets[i].point_in_world;
-    Eigen::Vector3d origin, direction;
-    if (camera.model() == CameraModel::kTelecentric) {
-      direction = world_from_cam.Rotate(Eigen::Vector3d::UnitZ());
-      const double back = (raycaster.world_bounds().diagonal().norm() + 1.0) + (p - world_from_cam.translation()).norm();
-      origin = p - back * direction;
-    } else {
-      origin = world_from_cam.translation();
-      direction = (p - origin).normalized();
-    }
-    const double distance = (p - origin).norm();
-    const double tolerance = std::max(options.visibility_tolerance_mm, options.visibility_tolerance_rel * distance);
-    rays.push_back({origin, direction});
-    limits.push_back(static_cast<float>(distance - tolerance));
+    double distance = 0;
+    rays.push_back(RayToPoint(camera, world_from_cam, raycaster, edgelets[i].point_in_world, &distance));
+    limits.push_back(static_cast<float>(VisibilityLimit(distance, options)));
     index.push_back(i);
   }
   // One query per distinct limit is wasteful: cast first hits and compare.
@@ -71,6 +60,25 @@ std::vector<EdgeletStatus> MarkParasitic(const Raycaster& raycaster, const Camer
                                          std::vector<EdgeletStatus> status);
 
 }  // namespace
+
+Ray3 RayToPoint(const Camera& camera, const Rigid3& world_from_cam, const Raycaster& raycaster,
+                const Eigen::Vector3d& p, double* distance) {
+  Eigen::Vector3d origin, direction;
+  if (camera.model() == CameraModel::kTelecentric) {
+    direction = world_from_cam.Rotate(Eigen::Vector3d::UnitZ());
+    const double back = (raycaster.world_bounds().diagonal().norm() + 1.0) + (p - world_from_cam.translation()).norm();
+    origin = p - back * direction;
+  } else {
+    origin = world_from_cam.translation();
+    direction = (p - origin).normalized();
+  }
+  *distance = (p - origin).norm();
+  return {origin, direction};
+}
+
+double VisibilityLimit(double distance, const FilterOptions& options) {
+  return distance - std::max(options.visibility_tolerance_mm, options.visibility_tolerance_rel * distance);
+}
 
 Eigen::Vector2d SampleGradient(const ImageEdges& edges, double x, double y) {
   const int width = edges.gx.cols, height = edges.gx.rows;
@@ -167,21 +175,11 @@ std::vector<EdgeletStatus> FilterEdgeletsAtPose(const Raycaster& raycaster, cons
   std::vector<float> limits;
   for (std::size_t i = 0; i < edgelets.size(); ++i) {
     if (!edgelets[i].in_image) continue;
-    const Eigen::Vector3d p = edgelets[i].point_in_world;
-    Eigen::Vector3d origin, direction;
-    if (camera.model() == CameraModel::kTelecentric) {
-      direction = world_from_cam.Rotate(Eigen::Vector3d::UnitZ());
-      const double back = (raycaster.world_bounds().diagonal().norm() + 1.0) + (p - world_from_cam.translation()).norm();
-      origin = p - back * direction;
-    } else {
-      origin = world_from_cam.translation();
-      direction = (p - origin).normalized();
-    }
-    const double distance = (p - origin).norm();
-    const double tolerance = std::max(options.visibility_tolerance_mm, options.visibility_tolerance_rel * distance);
-    context_rays.push_back({origin, direction});
-    own_rays.push_back({nominal_from_moved * origin, nominal_from_moved.Rotate(direction)});
-    limits.push_back(static_cast<float>(distance - tolerance));
+    double distance = 0;
+    const Ray3 ray = RayToPoint(camera, world_from_cam, raycaster, edgelets[i].point_in_world, &distance);
+    context_rays.push_back(ray);
+    own_rays.push_back({nominal_from_moved * ray.origin, nominal_from_moved.Rotate(ray.direction)});
+    limits.push_back(static_cast<float>(VisibilityLimit(distance, options)));
     index.push_back(i);
   }
   RayQuery context_query, own_query;

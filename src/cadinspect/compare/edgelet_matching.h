@@ -56,6 +56,14 @@ struct EdgeMatch {
   double weight = 0.0;     // Gaussian of the distance; 0 when not found
 };
 
+// The visibility ray to a world point: from the camera centre (pinhole) or from behind
+// the scene along the axis (telecentric), unit direction; *distance gets the point's
+// distance along it.
+Ray3 RayToPoint(const Camera& camera, const Rigid3& world_from_cam, const Raycaster& raycaster,
+                const Eigen::Vector3d& point_in_world, double* distance);
+// A surface hit nearer than this along that ray hides the point (the tolerances).
+double VisibilityLimit(double distance, const FilterOptions& options);
+
 // Projects part-frame edgelets of a part placed by world_from_part.
 std::vector<ProjectedEdgelet> ProjectEdgelets(const std::vector<Edgelet>& edgelets, const Rigid3& world_from_part,
                                               const Camera& camera, const Rigid3& cam_from_world,

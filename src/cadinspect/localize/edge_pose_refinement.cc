@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "cadinspect/localize/tukey_system.h"
 #include "cadinspect/util/check.h"
 #include <numbers>
 
@@ -13,13 +14,6 @@
 
 namespace cadinspect {
 namespace {
-
-double Median(std::vector<double> values) {
-  if (values.empty()) return 0;
-  const auto mid = values.begin() + static_cast<std::ptrdiff_t>(values.size() / 2);
-  std::nth_element(values.begin(), mid, values.end());
-  return *mid;
-}
 
 struct Sample {
   Eigen::Vector3d point_in_world;
@@ -131,27 +125,15 @@ PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyr
       result.stop_reason = "too few matched edgelets";
       return false;
     }
-    std::vector<double> absolute(residuals.size());
-    for (std::size_t i = 0; i < residuals.size(); ++i) absolute[i] = std::abs(residuals[i]);
-    const double median = Median(absolute);
+    TukeySystem system = BuildTukeySystem(residuals, rows, options.min_scale_px);
+    const double median = system.median_abs;
     if (finest) {
       if (iteration == 0) result.initial_median_px = median;
       result.final_median_px = median;
     }
-    const double scale = std::max(options.min_scale_px, 1.4826 * median);
-    const double c = 4.685 * scale;
-    Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
-    int inliers = 0;
-    for (std::size_t i = 0; i < residuals.size(); ++i) {
-      const double r = residuals[i];
-      if (std::abs(r) >= c) continue;
-      const double t = 1 - (r / c) * (r / c);
-      const double w = t * t;
-      h += w * rows[i].transpose() * rows[i];
-      g += w * rows[i].transpose() * r;
-      ++inliers;
-    }
+    Eigen::Matrix<double, 6, 6>& h = system.h;
+    const Eigen::Matrix<double, 6, 1>& g = system.g;
+    const int inliers = system.inliers;
     result.inliers = inliers;
     if (inliers < options.min_edgelets) {
       result.stop_reason = "too few inliers";

@@ -11,6 +11,7 @@
 #include <tuple>
 #include <unordered_map>
 
+#include "cadinspect/localize/tukey_system.h"
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/statistics.h"
@@ -157,22 +158,12 @@ FitResult Fit(const ElementPoseContext& context, const std::vector<ElementPoseVi
       }
     }
     if (static_cast<int>(residuals.size()) < options.min_edgelets) return fit;
-    std::vector<double> absolute(residuals.size());
-    for (std::size_t i = 0; i < residuals.size(); ++i) absolute[i] = std::abs(residuals[i]);
-    fit.median_px = Median(absolute);
-    const double scale = std::max(options.min_scale_px, 1.4826 * fit.median_px);
-    const double c = 4.685 * scale;
-    Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
-    int inliers = 0;
-    for (std::size_t i = 0; i < residuals.size(); ++i) {
-      const double r = residuals[i];
-      if (std::abs(r) >= c) continue;
-      const double t = 1 - (r / c) * (r / c);
-      h += t * t * rows[i].transpose() * rows[i];
-      g += t * t * rows[i].transpose() * r;
-      ++inliers;
-    }
+    TukeySystem system = BuildTukeySystem(residuals, rows, options.min_scale_px);
+    fit.median_px = system.median_abs;
+    const double scale = system.scale;
+    Eigen::Matrix<double, 6, 6>& h = system.h;
+    const Eigen::Matrix<double, 6, 1>& g = system.g;
+    const int inliers = system.inliers;
     if (inliers < options.min_edgelets) return fit;
     fit.scale_px = scale;
     fit.information = h;

@@ -106,7 +106,9 @@ TEST_F(ReportTest, OneRowPerElementNonConformingFirst) {
     if (e.decision == Decision::kOk) continue;
     EXPECT_NE(html.find("<h2>" + EscapeHtml(e.name) + ": " + ToString(e.decision)), std::string::npos) << e.name;
     EXPECT_NE(html.find("alt=\"close-up of " + EscapeHtml(e.name) + " in view "), std::string::npos) << e.name;
-    if (!e.reason.empty()) EXPECT_NE(html.find(">" + EscapeHtml(e.reason) + "</td>"), std::string::npos) << e.name;
+    if (!e.reason.empty()) {
+      EXPECT_NE(html.find(">" + EscapeHtml(e.reason) + "</td>"), std::string::npos) << e.name;
+    }
   }
   EXPECT_NE(html.find(std::to_string(ok) + " ok</b>, <b>" + std::to_string(nok) + " nok</b>, <b>" +
                       std::to_string(uninspectable) + " uninspectable</b>"),

@@ -128,35 +128,11 @@ ElementView AssemblyInspector::InspectElement(int part_index, const std::string&
   return view;
 }
 
-namespace {
-
-// The ray from the camera to a world point (pinhole) or along the axis through it
-// (telecentric), unit direction, and the distance to the point along it.
-Ray3 RayTo(const Camera& camera, const Rigid3& world_from_cam, const Raycaster& raycaster, const Eigen::Vector3d& p,
-           double* distance) {
-  Eigen::Vector3d origin, direction;
-  if (camera.model() == CameraModel::kTelecentric) {
-    direction = world_from_cam.Rotate(Eigen::Vector3d::UnitZ());
-    const double back = (raycaster.world_bounds().diagonal().norm() + 1.0) + (p - world_from_cam.translation()).norm();
-    origin = p - back * direction;
-  } else {
-    origin = world_from_cam.translation();
-    direction = (p - origin).normalized();
-  }
-  *distance = (p - origin).norm();
-  return {origin, direction};
-}
-
-double VisibilityLimit(double distance, const FilterOptions& filter) {
-  return distance - std::max(filter.visibility_tolerance_mm, filter.visibility_tolerance_rel * distance);
-}
-
-}  // namespace
-
 ElementView AssemblyInspector::InspectElementAContrario(int part_index, const std::string& view_id,
                                                         const GradientEvidence& evidence,
                                                         const std::vector<std::vector<Edgelet>>& part_edgelets,
-                                                        const Camera& camera, const Rigid3& cam_from_world) const {
+                                                        const std::vector<HiddenEdgelet>& hidden, const Camera& camera,
+                                                        const Rigid3& cam_from_world) const {
   const Part& part = assembly_.parts[static_cast<std::size_t>(part_index)];
   const EvidenceOptions& eo = options_.evidence;
   ElementView view;
@@ -190,32 +166,14 @@ ElementView AssemblyInspector::InspectElementAContrario(int part_index, const st
   const Rigid3 world_from_cam = cam_from_world.Inverse();
   std::vector<ProjectedEdgelet> hidden_by_element;
   {
-    std::vector<ProjectedEdgelet> candidates;
-    std::vector<Ray3> rays;
-    std::vector<float> limits;
-    for (std::size_t q = 0; q < assembly_.parts.size(); ++q) {
-      if (static_cast<int>(q) == part_index) continue;
-      const Part& other = assembly_.parts[q];
-      for (const ProjectedEdgelet& e :
-           ProjectEdgelets(part_edgelets[q], other.world_from_part, camera, cam_from_world, options_.filter)) {
-        if (!e.in_image) continue;
-        double distance = 0;
-        rays.push_back(RayTo(camera, world_from_cam, *raycaster_, e.point_in_world, &distance));
-        limits.push_back(static_cast<float>(VisibilityLimit(distance, options_.filter)));
-        candidates.push_back(e);
-      }
-    }
-    RayQuery only;
-    only.only_parts = {part_index};
-    const std::vector<RayHit> by_element = raycaster_->Cast(rays, only);
+    // The other parts' edgelets whose first hit in the whole scene is this element.
     std::vector<Ray3> kept_rays;
     std::vector<float> kept_limits;
     std::vector<ProjectedEdgelet> kept;
-    for (std::size_t k = 0; k < rays.size(); ++k) {
-      if (!(by_element[k].hit() && by_element[k].distance < limits[k])) continue;
-      kept.push_back(candidates[k]);
-      kept_rays.push_back(rays[k]);
-      kept_limits.push_back(limits[k]);
+    for (const HiddenEdgelet& h : hidden) {
+      kept.push_back(h.edgelet);
+      kept_rays.push_back(h.ray);
+      kept_limits.push_back(h.limit);
     }
     if (!kept.empty()) {
       RayQuery without;
@@ -308,6 +266,31 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
     expected = std::make_unique<ImageEdges>(DetectEdges(grey, options_.canny));
   }
   const std::vector<int> elements = assembly_.InspectedPartIndices();
+  // Evidence of absence, once for the view: every part's edgelets cast into the whole
+  // scene; those whose first hit is another part are hidden by that part.
+  std::vector<std::vector<HiddenEdgelet>> hidden_by(assembly_.parts.size());
+  if (!paper) {
+    const Rigid3 world_from_cam = refinement.cam_from_world.Inverse();
+    std::vector<HiddenEdgelet> all;
+    std::vector<int> owner;
+    std::vector<Ray3> rays;
+    for (std::size_t q = 0; q < assembly_.parts.size(); ++q) {
+      const Part& part = assembly_.parts[q];
+      for (const ProjectedEdgelet& e :
+           ProjectEdgelets(part_edgelets[q], part.world_from_part, camera, refinement.cam_from_world, options_.filter)) {
+        if (!e.in_image) continue;
+        double distance = 0;
+        const Ray3 ray = RayToPoint(camera, world_from_cam, *raycaster_, e.point_in_world, &distance);
+        all.push_back({e, ray, static_cast<float>(VisibilityLimit(distance, options_.filter))});
+        owner.push_back(static_cast<int>(q));
+        rays.push_back(ray);
+      }
+    }
+    const std::vector<RayHit> hits = raycaster_->Cast(rays);
+    for (std::size_t k = 0; k < all.size(); ++k)
+      if (hits[k].hit() && hits[k].part != owner[k] && hits[k].distance < all[k].limit)
+        hidden_by[static_cast<std::size_t>(hits[k].part)].push_back(all[k]);
+  }
   std::vector<ElementView> out(elements.size());
   tbb::parallel_for(std::size_t{0}, elements.size(), [&](std::size_t e) {
     // The edgelets chosen at the believed pose (silhouettes move by far less than their
@@ -315,7 +298,8 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
     const int index = elements[e];
     out[e] = paper ? InspectElement(index, view_id, edges, expected.get(), part_edgelets[static_cast<std::size_t>(index)],
                                     camera, refinement.cam_from_world)
-                   : InspectElementAContrario(index, view_id, *evidence, part_edgelets, camera, refinement.cam_from_world);
+                   : InspectElementAContrario(index, view_id, *evidence, part_edgelets, hidden_by[static_cast<std::size_t>(index)],
+                                              camera, refinement.cam_from_world);
   });
   if (view) {
     view->id = view_id;

@@ -152,6 +152,13 @@ struct ViewState {
   std::shared_ptr<const GradientEvidence> evidence;  // a contrario only
 };
 
+// An edgelet of one part hidden by another, with its visibility ray and limit.
+struct HiddenEdgelet {
+  ProjectedEdgelet edgelet;
+  Ray3 ray;
+  float limit = 0;
+};
+
 // One image to inspect.
 struct ViewInput {
   std::string id;
@@ -201,7 +208,8 @@ class AssemblyInspector {
                              const ImageEdges* expected, const std::vector<Edgelet>& edgelets, const Camera& camera,
                              const Rigid3& cam_from_world) const;
   ElementView InspectElementAContrario(int part, const std::string& view_id, const GradientEvidence& evidence,
-                                       const std::vector<std::vector<Edgelet>>& part_edgelets, const Camera& camera,
+                                       const std::vector<std::vector<Edgelet>>& part_edgelets,
+                                       const std::vector<HiddenEdgelet>& hidden, const Camera& camera,
                                        const Rigid3& cam_from_world) const;
   void DecideAContrario(ElementResult* element, const std::vector<ViewState>& states) const;
 

@@ -252,9 +252,13 @@ TEST_F(SweepTest, MeasuredOffsetsMatchTheTruth) {
       const double error_deg = e.pose.world_from_part.RotationAngleTo(truth) * 180 / std::numbers::pi;
       EXPECT_TRUE(error_deg < 2.0 || error_deg > 178.0)
           << d.part << " " << defect << ": " << error_deg << " deg from the truth; " << Describe(e);
-      if (error_deg < 2.0) EXPECT_NEAR(e.pose.offset_deg, true_deg, 2.0) << d.part << " " << defect;
+      if (error_deg < 2.0) {
+        EXPECT_NEAR(e.pose.offset_deg, true_deg, 2.0) << d.part << " " << defect;
+      }
       // Beyond the small ones (see SubtleDefectsAreDetected), each is also called nok.
-      if (true_mm >= 6 || true_deg >= 30) EXPECT_EQ(e.decision, Decision::kNok) << d.part << " " << defect << ": " << Describe(e);
+      if (true_mm >= 6 || true_deg >= 30) {
+        EXPECT_EQ(e.decision, Decision::kNok) << d.part << " " << defect << ": " << Describe(e);
+      }
       EXPECT_GT(e.pose.sigma_mm, 0) << d.part;
     }
   }

@@ -1,0 +1,24 @@
+// The normal equations of one robust Gauss-Newton step on six parameters, shared by the
+// camera pose refinement and the element pose fit: Tukey's biweight (c = 4.685 scale)
+// on residuals whose scale is 1.4826 times their median absolute value, floored.
+#pragma once
+
+#include <Eigen/Core>
+
+#include <vector>
+
+namespace cadinspect {
+
+struct TukeySystem {
+  Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();  // sum of w J^T J
+  Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();  // sum of w J^T r
+  int inliers = 0;          // residuals with a non-zero weight
+  double median_abs = 0;    // median |residual|
+  double scale = 0;         // the robust scale used
+};
+
+// rows[i] = d residual_i / d parameters.
+TukeySystem BuildTukeySystem(const std::vector<double>& residuals, const std::vector<Eigen::Matrix<double, 1, 6>>& rows,
+                             double min_scale);
+
+}  // namespace cadinspect
