@@ -4,7 +4,6 @@
 #include <cmath>
 
 #include "cadinspect/util/check.h"
-#include "cadinspect/util/statistics.h"
 
 namespace cadinspect {
 
@@ -15,7 +14,11 @@ TukeySystem BuildTukeySystem(const std::vector<double>& residuals, const std::ve
   if (residuals.empty()) return system;
   std::vector<double> absolute(residuals.size());
   for (std::size_t i = 0; i < residuals.size(); ++i) absolute[i] = std::abs(residuals[i]);
-  system.median_abs = Median(absolute);
+  // The upper middle value for an even count (the camera refinement's figures were
+  // measured so).
+  const auto mid = absolute.begin() + static_cast<std::ptrdiff_t>(absolute.size() / 2);
+  std::nth_element(absolute.begin(), mid, absolute.end());
+  system.median_abs = *mid;
   system.scale = std::max(min_scale, 1.4826 * system.median_abs);
   const double c = 4.685 * system.scale;
   for (std::size_t i = 0; i < residuals.size(); ++i) {

@@ -13,7 +13,7 @@ struct TukeySystem {
   Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();  // sum of w J^T J
   Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();  // sum of w J^T r
   int inliers = 0;          // residuals with a non-zero weight
-  double median_abs = 0;    // median |residual|
+  double median_abs = 0;    // median |residual| (the upper middle one for an even count)
   double scale = 0;         // the robust scale used
 };
 
