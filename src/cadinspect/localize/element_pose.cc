@@ -121,7 +121,7 @@ FitResult Fit(const ElementPoseContext& context, const std::vector<ElementPoseVi
   std::vector<double> residuals;
   std::vector<Eigen::Matrix<double, 1, 6>> rows;
   for (int iteration = 0; iteration < options.iterations; ++iteration) {
-    if (iteration == options.wide_iterations) refresh();  // visibility at the moved placement
+    if (iteration > 0 && iteration == options.wide_iterations) refresh();  // visibility at the moved placement
     const double search = iteration < options.wide_iterations ? options.search_px : options.final_search_px;
     const Eigen::Vector3d centre = pose * centre_in_part;
     residuals.clear();
@@ -339,7 +339,8 @@ ElementPoseResult MeasureElementPose(const ElementPoseContext& context, const st
       << "an element pose context with its raycaster, model, mesh and part";
   ElementPoseResult result;
   result.world_from_part = context.nominal_world_from_part;
-  result.nominal = SupportAtPlacement(context, views, context.nominal_world_from_part);
+  result.nominal = context.nominal_support ? *context.nominal_support
+                                           : SupportAtPlacement(context, views, context.nominal_world_from_part);
   result.best = result.nominal;
   if (!options.enabled || views.empty()) {
     result.stop_reason = options.enabled ? "no view" : "disabled";

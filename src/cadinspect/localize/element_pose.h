@@ -99,6 +99,7 @@ struct ElementPoseContext {
   FilterOptions filter;
   EvidenceOptions evidence;
   double tests = 1;                       // number of tests for the false alarms (elements x views)
+  const PlacementSupport* nominal_support = nullptr;  // the support at the nominal placement, when the caller has it
 };
 
 ElementPoseResult MeasureElementPose(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,

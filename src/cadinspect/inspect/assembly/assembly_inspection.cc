@@ -441,6 +441,13 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   context.filter = options_.filter;
   context.evidence = eo;
   context.tests = tests;
+  // The views' own counts at the nominal placement are the fits' nominal support.
+  PlacementSupport nominal_support;
+  nominal_support.tested = support.tested;
+  nominal_support.supported = support.supported;
+  nominal_support.chance = support.chance;
+  nominal_support.log10_nfa = element->log10_nfa;
+  context.nominal_support = &nominal_support;
   auto within = [&](const ElementPoseResult& pose) {
     // The box centre's move is what it is; a turn that maps the element's edges onto
     // themselves (a symmetry) is no turn.
