@@ -152,8 +152,11 @@ Action RegisterDemo(CLI::App& app) {
       const PartState state = dataset.truth->parts.at(element.name).state;
       confusion.Add(IsDefective(state), element.decision != Decision::kOk, element.decision == Decision::kUninspectable);
       std::cout << std::fixed << std::setprecision(2) << "    " << std::left << std::setw(14) << element.name
-                << std::setw(14) << ToString(element.decision) << "matched " << element.matched_ratio
-                << "  similarity " << element.similarity << "  (truth: " << ToString(state) << ")\n";
+                << std::setw(14) << ToString(element.decision) << std::setw(12) << element.reason << "outline "
+                << std::setprecision(0) << 100 * element.support_share << " % supported"
+                << (element.pose.measured ? ", offset " : "") << std::setprecision(1);
+      if (element.pose.measured) std::cout << element.pose.offset_mm << " mm " << element.pose.offset_deg << " deg";
+      std::cout << "  (truth: " << ToString(state) << ")\n";
     }
     for (std::size_t v = 0; v < dataset.views.views.size(); ++v) {
       std::vector<const ElementView*> views;

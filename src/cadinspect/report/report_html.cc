@@ -143,7 +143,7 @@ std::vector<Eigen::Vector2f> MeasuredOutline(const Part& part, const EdgeletMode
 }
 
 std::string OffsetText(const ElementResult& element) {
-  if (!element.pose.measured) return "–";
+  if (!element.pose.measured || element.reason == "missing") return "–";  // a fit on nothing measures nothing
   return Format("%.1f", element.pose.offset_mm) + " mm, " + Format("%.1f", element.pose.offset_deg) + "&deg; (&plusmn; " +
          Format("%.1f", element.pose.sigma_mm) + " mm, " + Format("%.1f", element.pose.sigma_deg) + "&deg;)";
 }
