@@ -178,6 +178,10 @@ struct TwoBoxes {
   Camera camera = Camera::Pinhole(400, 400, 500, 500, 199.5, 199.5);
   Rigid3 cam_from_world = Rigid3::LookAt({0, 0, 300}, {0, 0, 0}, {0, 1, 0});
   EdgeletModel model = ComputeEdgeletModel(*assembly.parts[0].mesh);
+  // The back box's edgelets with the box moved by `moved` (world frame).
+  std::vector<ProjectedEdgelet> Projected(const Rigid3& moved) const {
+    return ProjectEdgelets(model.static_edgelets, moved * assembly.parts[0].world_from_part, camera, cam_from_world, {});
+  }
 };
 
 TEST(FilterTest, AnEdgeletBehindAnotherPartIsHidden) {
@@ -185,10 +189,8 @@ TEST(FilterTest, AnEdgeletBehindAnotherPartIsHidden) {
   const Raycaster& raycaster = boxes.raycaster;
   const Camera& camera = boxes.camera;
   const Rigid3& cam_from_world = boxes.cam_from_world;
-  const EdgeletModel& model = boxes.model;
-  const Part& back = boxes.assembly.parts[0];
-  FilterOptions filter;
-  const auto projected = ProjectEdgelets(model.static_edgelets, back.world_from_part, camera, cam_from_world, filter);
+  const FilterOptions filter;
+  const auto projected = boxes.Projected(Rigid3());
   const auto status = FilterEdgelets(raycaster, camera, cam_from_world, 0, projected, 12, filter);
   for (std::size_t i = 0; i < status.size(); ++i) {
     const Eigen::Vector3d p = projected[i].point_in_world;
@@ -209,14 +211,12 @@ TEST(FilterTest, AtAMovedPlacementTheElementsOwnSurfaceMovesWithIt) {
   const Raycaster& raycaster = boxes.raycaster;
   const Camera& camera = boxes.camera;
   const Rigid3& cam_from_world = boxes.cam_from_world;
-  const EdgeletModel& model = boxes.model;
-  const Part& back = boxes.assembly.parts[0];
-  FilterOptions filter;
-  const auto projected = ProjectEdgelets(model.static_edgelets, back.world_from_part, camera, cam_from_world, filter);
+  const FilterOptions filter;
+  const auto projected = boxes.Projected(Rigid3());
   EXPECT_EQ(FilterEdgeletsAtPose(raycaster, camera, cam_from_world, 0, Rigid3(), projected, 12, filter),
             FilterEdgelets(raycaster, camera, cam_from_world, 0, projected, 12, filter));
   const Rigid3 lifted = Rigid3::Translation({0, 0, 50});
-  const auto moved = ProjectEdgelets(model.static_edgelets, lifted * back.world_from_part, camera, cam_from_world, filter);
+  const auto moved = boxes.Projected(lifted);
   const auto status = FilterEdgeletsAtPose(raycaster, camera, cam_from_world, 0, lifted, moved, 0, filter);
   int top = 0;
   for (std::size_t i = 0; i < status.size(); ++i) {
