@@ -182,16 +182,19 @@ struct TwoBoxes {
   std::vector<ProjectedEdgelet> Projected(const Rigid3& moved) const {
     return ProjectEdgelets(model.static_edgelets, moved * assembly.parts[0].world_from_part, camera, cam_from_world, {});
   }
+  std::vector<EdgeletStatus> Filter(const std::vector<ProjectedEdgelet>& edgelets, double search_px) const {
+    return FilterEdgelets(raycaster, camera, cam_from_world, 0, edgelets, search_px, {});
+  }
+  std::vector<EdgeletStatus> FilterAt(const Rigid3& moved, const std::vector<ProjectedEdgelet>& edgelets,
+                                      double search_px) const {
+    return FilterEdgeletsAtPose(raycaster, camera, cam_from_world, 0, moved, edgelets, search_px, {});
+  }
 };
 
 TEST(FilterTest, AnEdgeletBehindAnotherPartIsHidden) {
   const TwoBoxes boxes;
-  const Raycaster& raycaster = boxes.raycaster;
-  const Camera& camera = boxes.camera;
-  const Rigid3& cam_from_world = boxes.cam_from_world;
-  const FilterOptions filter;
   const auto projected = boxes.Projected(Rigid3());
-  const auto status = FilterEdgelets(raycaster, camera, cam_from_world, 0, projected, 12, filter);
+  const auto status = boxes.Filter(projected, 12);
   for (std::size_t i = 0; i < status.size(); ++i) {
     const Eigen::Vector3d p = projected[i].point_in_world;
     if (p.z() < 3) {  // (within the visibility tolerance of the top face, points are not hidden)
@@ -208,16 +211,11 @@ TEST(FilterTest, AtAMovedPlacementTheElementsOwnSurfaceMovesWithIt) {
   // The back box lifted above the front one: nothing hides its top edges any more,
   // while its own top still hides its bottom edges.
   const TwoBoxes boxes;
-  const Raycaster& raycaster = boxes.raycaster;
-  const Camera& camera = boxes.camera;
-  const Rigid3& cam_from_world = boxes.cam_from_world;
-  const FilterOptions filter;
   const auto projected = boxes.Projected(Rigid3());
-  EXPECT_EQ(FilterEdgeletsAtPose(raycaster, camera, cam_from_world, 0, Rigid3(), projected, 12, filter),
-            FilterEdgelets(raycaster, camera, cam_from_world, 0, projected, 12, filter));
+  EXPECT_EQ(boxes.FilterAt(Rigid3(), projected, 12), boxes.Filter(projected, 12));
   const Rigid3 lifted = Rigid3::Translation({0, 0, 50});
   const auto moved = boxes.Projected(lifted);
-  const auto status = FilterEdgeletsAtPose(raycaster, camera, cam_from_world, 0, lifted, moved, 0, filter);
+  const auto status = boxes.FilterAt(lifted, moved, 0);
   int top = 0;
   for (std::size_t i = 0; i < status.size(); ++i) {
     const Eigen::Vector3d p = moved[i].point_in_world;

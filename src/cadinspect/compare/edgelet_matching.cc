@@ -76,6 +76,18 @@ Ray3 RayToPoint(const Camera& camera, const Rigid3& world_from_cam, const Raycas
   return {origin, direction};
 }
 
+Ray3 PixelRay(const Camera& camera, const Rigid3& world_from_cam, const Raycaster& raycaster,
+              const Eigen::Vector2i& pixel) {
+  const Ray3 in_cam = camera.Unproject(pixel.cast<double>());
+  Ray3 ray{world_from_cam * in_cam.origin, world_from_cam.Rotate(in_cam.direction)};
+  if (camera.model() == CameraModel::kTelecentric) {
+    const double back = raycaster.world_bounds().diagonal().norm() + 1.0 +
+                        (raycaster.world_bounds().center() - world_from_cam.translation()).norm();
+    ray.origin -= back * ray.direction;
+  }
+  return ray;
+}
+
 double VisibilityLimit(double distance, const FilterOptions& options) {
   return distance - std::max(options.visibility_tolerance_mm, options.visibility_tolerance_rel * distance);
 }
@@ -212,17 +224,9 @@ std::vector<EdgeletStatus> MarkParasitic(const Raycaster& raycaster, const Camer
     SearchLinePixels(edgelets[i], search_half_length_px, camera.width(), camera.height(), &pixels);
     line_start.push_back(rays.size());
     line_edgelet.push_back(i);
-    for (const auto& px : pixels) {
-      const Ray3 in_cam = camera.Unproject(px.cast<double>());
-      rays.push_back({world_from_cam * in_cam.origin, world_from_cam.Rotate(in_cam.direction)});
-    }
+    for (const auto& px : pixels) rays.push_back(PixelRay(camera, world_from_cam, raycaster, px));
   }
   line_start.push_back(rays.size());
-  if (camera.model() == CameraModel::kTelecentric) {
-    const double back = raycaster.world_bounds().diagonal().norm() + 1.0 +
-                        (raycaster.world_bounds().center() - world_from_cam.translation()).norm();
-    for (auto& ray : rays) ray.origin -= back * ray.direction;
-  }
   RayQuery query;
   query.hidden_parts = {element};
   const std::vector<RayHit> hits = raycaster.Cast(rays, query);

@@ -61,6 +61,9 @@ struct EdgeMatch {
 // distance along it.
 Ray3 RayToPoint(const Camera& camera, const Rigid3& world_from_cam, const Raycaster& raycaster,
                 const Eigen::Vector3d& point_in_world, double* distance);
+// The ray through a pixel centre, in the world; a telecentric ray starts behind the scene.
+Ray3 PixelRay(const Camera& camera, const Rigid3& world_from_cam, const Raycaster& raycaster,
+              const Eigen::Vector2i& pixel);
 // A surface hit nearer than this along that ray hides the point (the tolerances).
 double VisibilityLimit(double distance, const FilterOptions& options);
 

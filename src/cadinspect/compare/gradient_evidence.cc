@@ -183,6 +183,10 @@ double Log10BinomialTail(int n, int k, double p) {
   return std::min(0.0, (first + std::log(sum)) / std::log(10.0));
 }
 
+double UnitsPerEdgelet(double spacing_px, const EvidenceOptions& options) {
+  return std::min(1.0, std::max(spacing_px, 1.0) / options.dependence_px);
+}
+
 double Log10Nfa(double tested, double supported, double chance, double units_per_edgelet, double tests) {
   const int n = static_cast<int>(std::lround(tested * units_per_edgelet));
   const int k = static_cast<int>(std::lround(supported * units_per_edgelet));

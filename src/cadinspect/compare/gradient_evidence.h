@@ -95,6 +95,10 @@ inline double ShareBeyondChance(const SupportCount& count) {
 // log10 P[X >= k] for X ~ Binomial(n, p) (0 for k <= 0).
 double Log10BinomialTail(int n, int k, double p);
 
+// The independent units one edgelet counts for, edgelets `spacing_px` apart along an
+// outline (min(1, spacing / dependence_px); a spacing of 0, every edgelet, counts as 1 px).
+double UnitsPerEdgelet(double spacing_px, const EvidenceOptions& options);
+
 // log10 of the number of false alarms of `supported` of `tested` edgelets at chance
 // level `chance`, with the counts scaled to independent units (spacing_px / dependence_px)
 // and `tests` the number of tests made (elements x views).

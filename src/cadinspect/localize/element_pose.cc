@@ -27,9 +27,8 @@ struct ViewSamples {
   std::vector<Eigen::Vector3d> direction_in_part;
 };
 
-double UnitsPerEdgelet(const ElementPoseContext& context) {
-  const double spacing = context.view_edgelets.spacing_px > 0 ? context.view_edgelets.spacing_px : 1.0;
-  return std::min(1.0, spacing / context.evidence.dependence_px);
+double Units(const ElementPoseContext& context) {
+  return UnitsPerEdgelet(context.view_edgelets.spacing_px, context.evidence);
 }
 
 // Projected, filtered edgelets of the element at a placement in one view.
@@ -247,7 +246,7 @@ PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std
   }
   support.chance = support.tested > 0 ? chance_weighted / support.tested : 1.0;
   support.log10_nfa =
-      Log10Nfa(support.tested, support.supported, support.chance, UnitsPerEdgelet(context), context.tests);
+      Log10Nfa(support.tested, support.supported, support.chance, Units(context), context.tests);
   return support;
 }
 
@@ -410,7 +409,7 @@ ElementPoseResult MeasureElementPose(const ElementPoseContext& context, const st
   Eigen::Matrix<double, 6, 6> h = fit.information;
   h.diagonal().array() += 1e-9 * h.trace() + 1e-12;
   const Eigen::Matrix<double, 6, 6> covariance =
-      fit.scale_px * fit.scale_px / UnitsPerEdgelet(context) * h.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
+      fit.scale_px * fit.scale_px / Units(context) * h.ldlt().solve(Eigen::Matrix<double, 6, 6>::Identity());
   result.sigma_mm = std::sqrt(std::max(0.0, covariance.topLeftCorner<3, 3>().trace()));
   result.sigma_deg = std::sqrt(std::max(0.0, covariance.bottomRightCorner<3, 3>().trace())) / kDegree;
   result.stop_reason = best == 0 ? "fitted from the nominal placement" : "fitted from start " + std::to_string(best);

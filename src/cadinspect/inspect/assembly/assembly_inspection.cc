@@ -155,7 +155,7 @@ ElementView AssemblyInspector::InspectElementAContrario(int part_index, const st
   view.considered = view.support.tested;
   view.matched = view.support.supported;
   view.weight_sum = view.matched;
-  const double units = std::min(1.0, std::max(options_.edgelet_spacing_px, 1.0) / eo.dependence_px);
+  const double units = UnitsPerEdgelet(options_.edgelet_spacing_px, eo);
   const double tests = std::max<std::size_t>(1, assembly_.InspectedPartIndices().size());
   view.log10_nfa = Log10Nfa(view.support.tested, view.support.supported, view.support.chance, units, tests);
   if (view.support.tested > 0) view.matched_ratio = static_cast<double>(view.support.supported) / view.support.tested;
@@ -166,39 +166,24 @@ ElementView AssemblyInspector::InspectElementAContrario(int part_index, const st
   const Rigid3 world_from_cam = cam_from_world.Inverse();
   std::vector<ProjectedEdgelet> hidden_by_element;
   {
-    // The other parts' edgelets whose first hit in the whole scene is this element.
-    std::vector<Ray3> kept_rays;
-    std::vector<float> kept_limits;
-    std::vector<ProjectedEdgelet> kept;
-    for (const HiddenEdgelet& h : hidden) {
-      kept.push_back(h.edgelet);
-      kept_rays.push_back(h.ray);
-      kept_limits.push_back(h.limit);
-    }
-    if (!kept.empty()) {
+    // `hidden`: the other parts' edgelets whose first hit in the whole scene is this element.
+    if (!hidden.empty()) {
+      std::vector<Ray3> rays;
+      for (const HiddenEdgelet& h : hidden) rays.push_back(h.ray);
       RayQuery without;
       without.hidden_parts = {part_index};
-      const std::vector<RayHit> others = raycaster_->Cast(kept_rays, without);
+      const std::vector<RayHit> others = raycaster_->Cast(rays, without);
       // Search lines (a little longer than the support's) must see only the element.
       std::vector<Ray3> line_rays;
       std::vector<std::size_t> line_start;
       std::vector<Eigen::Vector2i> pixels;
       std::vector<std::size_t> visible;
-      for (std::size_t k = 0; k < kept.size(); ++k) {
-        if (others[k].hit() && others[k].distance < kept_limits[k]) continue;  // hidden by something else too
+      for (std::size_t k = 0; k < hidden.size(); ++k) {
+        if (others[k].hit() && others[k].distance < hidden[k].limit) continue;  // hidden by something else too
         visible.push_back(k);
         line_start.push_back(line_rays.size());
-        SearchLinePixels(kept[k], eo.search_px + 2.0, camera.width(), camera.height(), &pixels);
-        for (const auto& px : pixels) {
-          const Ray3 in_cam = camera.Unproject(px.cast<double>());
-          Ray3 ray{world_from_cam * in_cam.origin, world_from_cam.Rotate(in_cam.direction)};
-          if (camera.model() == CameraModel::kTelecentric) {
-            const double back = raycaster_->world_bounds().diagonal().norm() + 1.0 +
-                                (raycaster_->world_bounds().center() - world_from_cam.translation()).norm();
-            ray.origin -= back * ray.direction;
-          }
-          line_rays.push_back(ray);
-        }
+        SearchLinePixels(hidden[k].edgelet, eo.search_px + 2.0, camera.width(), camera.height(), &pixels);
+        for (const auto& px : pixels) line_rays.push_back(PixelRay(camera, world_from_cam, *raycaster_, px));
       }
       line_start.push_back(line_rays.size());
       const std::vector<RayHit> line_hits = raycaster_->Cast(line_rays);
@@ -206,7 +191,7 @@ ElementView AssemblyInspector::InspectElementAContrario(int part_index, const st
         bool covered = line_start[j + 1] > line_start[j];
         for (std::size_t r = line_start[j]; r < line_start[j + 1] && covered; ++r)
           covered = line_hits[r].hit() && line_hits[r].part == part_index;
-        if (covered) hidden_by_element.push_back(kept[visible[j]]);
+        if (covered) hidden_by_element.push_back(hidden[visible[j]].edgelet);
       }
     }
   }
@@ -397,7 +382,7 @@ std::string Percent(double share) { return Fixed(100 * share, 0) + " %"; }
 void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vector<ViewState>& states) const {
   const Part& part = assembly_.parts[static_cast<std::size_t>(element->part)];
   const EvidenceOptions& eo = options_.evidence;
-  const double units = std::min(1.0, std::max(options_.edgelet_spacing_px, 1.0) / eo.dependence_px);
+  const double units = UnitsPerEdgelet(options_.edgelet_spacing_px, eo);
   const double tests =
       static_cast<double>(std::max<std::size_t>(1, assembly_.InspectedPartIndices().size())) * std::max<std::size_t>(1, states.size());
   element->tolerance_mm = part.tolerance_mm > 0 ? part.tolerance_mm : options_.tolerance_mm;
