@@ -274,6 +274,104 @@ std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, c
   return cells;
 }
 
+HalfShift BestHalfShift(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
+                        const Rigid3& world_from_part, int axis, int side, double min_shift_mm, double max_fraction,
+                        int candidates) {
+  CADINSPECT_CHECK(axis >= 0 && axis < 3 && (side == 0 || side == 1)) << "a box half: axis 0..2, side 0 or 1";
+  HalfShift out;
+  out.axis = axis;
+  out.side = side;
+  const Eigen::AlignedBox3d& box = context.mesh->bounding_box();
+  const Eigen::Vector3f centre = box.center().cast<float>();
+  const double extent = box.sizes()[axis];
+  const double cos_tol = std::cos(context.evidence.orientation_tolerance_deg * kDegree);
+  auto in_half = [&](const Edgelet& e) { return (e.point[axis] > centre[axis]) == (side == 1); };
+  // Bins of the support distance at the element's nearest view.
+  double mm_per_px = std::numeric_limits<double>::infinity();
+  const Eigen::Vector3d centre_world = world_from_part * box.center();
+  for (const ElementPoseView& view : views) {
+    const double depth = std::max(1.0, (view.cam_from_world * centre_world).z());
+    mm_per_px = std::min(mm_per_px, view.camera->model() == CameraModel::kTelecentric ? 1.0 / view.camera->fx()
+                                                                                      : depth / view.camera->fx());
+  }
+  const double bin_mm = std::max(1e-3, mm_per_px * std::max(1.0, context.evidence.search_px));
+  const Eigen::Vector3d axis_world = world_from_part.Rotate(Eigen::Vector3d::Unit(axis));
+  std::unordered_map<int, int> votes;
+  double chance_weighted = 0;
+  for (const ElementPoseView& view : views) {
+    const ViewProjection p = ProjectAt(context, view, world_from_part, context.evidence.search_px);
+    std::vector<std::uint8_t> use(p.projected.size(), 0);
+    for (std::size_t i = 0; i < use.size(); ++i) use[i] = p.status[i] == EdgeletStatus::kConsidered && in_half(p.edgelets[i]);
+    const SupportCount count = CountSupport(*view.evidence, p.projected, use, context.evidence);
+    out.here.tested += count.tested;
+    out.here.supported += count.supported;
+    chance_weighted += count.chance * count.tested;
+    const GradientEvidence& evidence = *view.evidence;
+    for (std::size_t i = 0; i < use.size(); ++i) {
+      if (!use[i]) continue;
+      const ProjectedEdgelet& e = p.projected[i];
+      const Eigen::Vector3d p_cam = view.cam_from_world * e.point_in_world;
+      const double px_per_mm =
+          e.normal.dot(view.camera->ProjectJacobian(p_cam) * (view.cam_from_world.rotation() * axis_world));
+      if (std::abs(px_per_mm) * bin_mm < 0.25) continue;  // the edge slides along itself
+      const int reach = static_cast<int>(std::min(400.0, std::abs(px_per_mm) * max_fraction * extent));
+      for (int t = -reach; t <= reach; ++t) {
+        const double shift = t / px_per_mm;
+        if (std::abs(shift) < min_shift_mm) continue;
+        const int x = static_cast<int>(std::lround(e.pixel.x() + t * e.normal.x()));
+        const int y = static_cast<int>(std::lround(e.pixel.y() + t * e.normal.y()));
+        if (x < 0 || y < 0 || x >= evidence.width() || y >= evidence.height() || !evidence.IsEdge(x, y)) continue;
+        const Eigen::Vector2d g(evidence.gx.at<float>(y, x), evidence.gy.at<float>(y, x));
+        const double norm = g.norm();
+        if (norm <= 0 || std::abs(g.dot(e.normal)) < cos_tol * norm) continue;
+        ++votes[static_cast<int>(std::lround(shift / bin_mm))];
+      }
+    }
+  }
+  out.here.chance = out.here.tested > 0 ? chance_weighted / out.here.tested : 1.0;
+  out.there = out.here;
+  // The most voted bins (a bin's votes with its neighbours', so that a shift between two
+  // bins is not split), counted at the shifted placement.
+  std::vector<std::pair<int, int>> ranked;
+  for (const auto& [bin, n] : votes) {
+    int sum = n;
+    for (int d : {-1, 1})
+      if (const auto it = votes.find(bin + d); it != votes.end()) sum += it->second;
+    ranked.push_back({sum, bin});
+  }
+  std::sort(ranked.begin(), ranked.end(),
+            [](const auto& a, const auto& b) { return a.first != b.first ? a.first > b.first : a.second < b.second; });
+  std::vector<int> taken;
+  double best_share = -1;
+  for (const auto& entry : ranked) {
+    const int bin = entry.second;
+    if (static_cast<int>(taken.size()) >= candidates) break;
+    if (std::any_of(taken.begin(), taken.end(), [&](int b) { return std::abs(b - bin) <= 1; })) continue;
+    taken.push_back(bin);
+    const double shift = bin * bin_mm;
+    const std::array<SupportCount, 8> cells =
+        SupportByOctant(context, views, world_from_part * Rigid3::Translation(shift * Eigen::Vector3d::Unit(axis)));
+    SupportCount c;
+    double chance = 0;
+    for (int cell = 0; cell < 8; ++cell) {
+      if (((cell >> axis) & 1) != side) continue;
+      const SupportCount& k = cells[static_cast<std::size_t>(cell)];
+      c.tested += k.tested;
+      c.supported += k.supported;
+      chance += k.chance * k.tested;
+    }
+    c.chance = c.tested > 0 ? chance / c.tested : 1.0;
+    ++out.candidates;
+    const double share = ShareBeyondChance(c);
+    if (share > best_share) {
+      best_share = share;
+      out.there = c;
+      out.shift_mm = shift;
+    }
+  }
+  return out;
+}
+
 PlacementContrast ContrastPlacements(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
                                      const Rigid3& a_world_from_part, const Rigid3& b_world_from_part,
                                      double distance_px) {

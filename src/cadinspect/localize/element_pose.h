@@ -116,6 +116,27 @@ PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std
 std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
                                             const Rigid3& world_from_part);
 
+// The shape test (issue 17): one half of the element's outline moved on its own along
+// the box axis that splits it. A part that is shorter or longer than the CAD's along an
+// axis (a shorter leg, a lower flange, a shorter shaft) shows the outline of that half
+// beside where the CAD has it, while the other half is in place. The shift, beyond
+// `min_shift_mm` and up to `max_fraction` of the box's extent along the axis, comes
+// from votes (the edge pixels of agreeing orientation along each considered edgelet's
+// normal, converted to millimetres along the axis, in bins of the support distance);
+// the `candidates` most voted shifts are counted at the shifted placement.
+struct HalfShift {
+  int axis = -1;       // box axis 0..2 (part frame)
+  int side = 0;        // 1: the half above the box centre along it, 0: below
+  double shift_mm = 0; // along the axis
+  SupportCount here;   // the half at the placement
+  SupportCount there;  // at the best shift (`here` when none was counted)
+  int candidates = 0;  // shifts counted (for the false alarms)
+  bool measured() const { return candidates > 0; }
+};
+HalfShift BestHalfShift(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
+                        const Rigid3& world_from_part, int axis, int side, double min_shift_mm, double max_fraction,
+                        int candidates = 3);
+
 // The edgelets that tell two placements apart, and their support: in each view, the
 // considered edgelets of placement `a` with no considered edgelet of `b` within
 // `distance_px` at an orientation within 30 degrees (`a_only`), and the reverse

@@ -58,6 +58,20 @@ void AssemblyInspectionOptions::Check() const {
   if (!(min_misplaced_share > 0 && min_misplaced_share < 1))
     throw InputError("<options>", "min_misplaced_share", "expected 0 < share < 1");
   if (!(min_share_gain >= -1 && min_share_gain <= 1)) throw InputError("<options>", "min_share_gain", "expected -1..1");
+  if (!(max_residual_ratio > 0 && max_residual_ratio <= 1))
+    throw InputError("<options>", "max_residual_ratio", "expected 0 < ratio <= 1");
+  if (!(shape_cell_ratio > 0 && shape_cell_ratio <= 1))
+    throw InputError("<options>", "shape_cell_ratio", "expected 0 < ratio <= 1");
+  if (!(shape_max_fraction > 0 && shape_max_fraction <= 2))
+    throw InputError("<options>", "shape_max_fraction", "expected 0 < fraction <= 2");
+  if (!(shape_min_effect > 0 && shape_min_effect <= 1)) throw InputError("<options>", "shape_min_effect", "expected 0..1");
+  if (!(shape_min_fraction >= 0 && shape_min_fraction < 1))
+    throw InputError("<options>", "shape_min_fraction", "expected 0 <= fraction < 1");
+  if (!(shape_min_tested_ratio > 0 && shape_min_tested_ratio <= 1))
+    throw InputError("<options>", "shape_min_tested_ratio", "expected 0 < ratio <= 1");
+  if (shape_candidates < 1 || shape_candidates > 50) throw InputError("<options>", "shape_candidates", "expected 1..50");
+  if (!(max_share_loss >= 0 && max_share_loss <= 1)) throw InputError("<options>", "max_share_loss", "expected 0..1");
+  if (!(min_residual_gain_px >= 0)) throw InputError("<options>", "min_residual_gain_px", "expected >= 0 px");
   if (!(min_contrast_effect >= 0 && min_contrast_effect <= 1))
     throw InputError("<options>", "min_contrast_effect", "expected 0..1");
 }
@@ -521,16 +535,26 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   if (on_bound && significant && options_.element_pose.enabled) {
     const bool beyond_mm = unbounded.offset_mm - element->tolerance_mm > 2 * unbounded.sigma_mm;
     const bool beyond_deg = unbounded.offset_deg - element->tolerance_deg > 2 * unbounded.sigma_deg;
-    if (unbounded.measured && !within(unbounded) && (beyond_mm || beyond_deg) &&
-        share(unbounded.best) - share(judged) >= options_.min_share_gain &&
+    // Two ways the fit beyond tolerance wins: its outline is supported clearly more; or
+    // it is supported about as well (`max_share_loss`) and lies on the edges where the best fit within tolerance
+    // misses them (a systematic misfit of the whole outline: its median residual at
+    // least `max_residual_ratio` times and `min_residual_gain_px` larger). A move of a
+    // millimetre beyond tolerance keeps most edgelets within the support distance, so
+    // only the residuals tell it.
+    const double gain = share(unbounded.best) - share(judged);
+    const bool better_supported = gain >= options_.min_share_gain;
+    const bool tighter = gain >= -options_.max_share_loss && unbounded.median_residual_px <= options_.max_residual_ratio * pose.median_residual_px &&
+                         pose.median_residual_px - unbounded.median_residual_px >= options_.min_residual_gain_px;
+    if (unbounded.measured && !within(unbounded) && (beyond_mm || beyond_deg) && (better_supported || tighter) &&
         share(unbounded.best) >= options_.min_misplaced_share) {
       element->pose = unbounded;
       element->support_share = share(unbounded.best);
       decide(Decision::kNok, "misplaced",
              "its outline fits best " + offset_text(unbounded) + " from the nominal pose, " +
-                 Percent(share(unbounded.best)) + " supported there against " + Percent(share(judged)) +
-                 " at the best pose within tolerance (" + Fixed(element->tolerance_mm) + " mm, " +
-                 Fixed(element->tolerance_deg) + " deg)");
+                 Percent(share(unbounded.best)) + " supported there (median residual " +
+                 Fixed(unbounded.median_residual_px, 2) + " px) against " + Percent(share(judged)) + " (" +
+                 Fixed(pose.median_residual_px, 2) + " px) at the best pose within tolerance (" +
+                 Fixed(element->tolerance_mm) + " mm, " + Fixed(element->tolerance_deg) + " deg)");
       return;
     }
   }
@@ -585,23 +609,57 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
       decide(Decision::kNok, "missing", absence_text + "; " + figures);
     return;
   }
-  if (significant && element->support_share >= options_.min_support_share && options_.min_octant_share > 0) {
-    // The shape: a part of the element (an octant of its box holding a fair share of the
-    // outline) whose outline is at chance level while the rest is well seen is not the
-    // CAD's shape (a shorter leg, a missing flange).
+  if (significant && element->support_share >= options_.min_support_share && options_.shape_test &&
+      options_.element_pose.enabled) {
     const std::array<SupportCount, 8> octants = SupportByOctant(context, pose_views, judged_world_from_part);
-    for (int cell = 0; cell < 8; ++cell) {
-      const SupportCount& c = octants[static_cast<std::size_t>(cell)];
-      if (c.tested < std::max<double>(options_.min_considered, options_.octant_min_fraction * judged.tested)) continue;
-      const double cell_share = ShareBeyondChance(c);
-      if (cell_share < options_.min_octant_share) {
-        decide(Decision::kNok, "wrong_shape",
-               "one part of its outline (box octant " + std::to_string(cell) + ", " + std::to_string(c.tested) +
-                   " edgelets) is supported only " + Percent(cell_share) + " beyond chance while the whole is " +
-                   figures);
-        return;
+    // The shape: one half of the element's box (along one of its axes) whose outline is
+    // supported much less than the whole and is found beside on its own, moved along
+    // that axis beyond tolerance, while the other half is in place: the part is shorter
+    // or longer than the CAD's (a shorter leg, a lower flange, a shorter shaft). Where a
+    // half is only unseen (no contrast there), nothing is found beside.
+    for (int axis = 0; axis < 3; ++axis)
+      for (int side = 0; side < 2; ++side) {
+        SupportCount half;
+        double chance = 0;
+        for (int cell = 0; cell < 8; ++cell) {
+          if (((cell >> axis) & 1) != side) continue;
+          const SupportCount& k = octants[static_cast<std::size_t>(cell)];
+          half.tested += k.tested;
+          half.supported += k.supported;
+          chance += k.chance * k.tested;
+        }
+        half.chance = half.tested > 0 ? chance / half.tested : 1.0;
+        if (half.tested < std::max<double>(options_.min_considered, options_.shape_min_fraction * judged.tested)) continue;
+        if (ShareBeyondChance(half) >= options_.shape_cell_ratio * element->support_share) continue;
+        const HalfShift moved = BestHalfShift(context, pose_views, judged_world_from_part, axis, side,
+                                              element->tolerance_mm, options_.shape_max_fraction,
+                                              options_.shape_candidates);
+        // The moved half must be seen about as much as in place (a shift that hides most of
+        // it leaves a few well-supported edgelets, no evidence of a shape).
+        if (moved.candidates == 0 || moved.there.tested < options_.min_considered ||
+            moved.there.tested < options_.shape_min_tested_ratio * moved.here.tested)
+          continue;
+        const double here_rate = (moved.here.supported + 1.0) / (moved.here.tested + 2.0);
+        const double nfa = Log10Nfa(moved.there.tested, moved.there.supported, std::max(moved.there.chance, here_rate),
+                                    units, tests * moved.candidates * 6);
+        const double there_share = ShareBeyondChance(moved.there), here_share = ShareBeyondChance(moved.here);
+        // The most telling half is reported, whether or not it decides.
+        if (!element->shape.measured() || there_share - here_share > ShareBeyondChance(element->shape.there) -
+                                                                        ShareBeyondChance(element->shape.here)) {
+          element->shape = moved;
+          element->shape_log10_nfa = nfa;
+        }
+        if (nfa < options_.log10_nfa && there_share >= options_.min_support_share &&
+            there_share - here_share >= options_.shape_min_effect) {
+          const char* names[3] = {"x", "y", "z"};
+          decide(Decision::kNok, "wrong_shape",
+                 "the outline of its " + std::string(side ? "+" : "-") + names[axis] + " half is supported " +
+                     Percent(here_share) + " beyond chance where the CAD has it and " + Percent(there_share) + " " +
+                     Fixed(std::abs(moved.shift_mm)) + " mm " + (moved.shift_mm > 0 ? "farther along" : "back along") +
+                     " the part's " + names[axis] + " axis (log10 NFA " + Fixed(nfa) + "), while the whole is " + figures);
+          return;
+        }
       }
-    }
   }
   if (significant && element->support_share >= options_.min_support_share) {
     decide(Decision::kOk, "", figures + (element->pose.measured ? "; measured offset " + offset_text(element->pose) : ""));

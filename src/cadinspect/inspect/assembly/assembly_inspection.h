@@ -78,8 +78,16 @@ struct AssemblyInspectionOptions {
   double symmetric_tolerance_mm = 0.6;  // a measured pose whose edges lie this close to the nominal ones (mean) is the same placement (symmetry)
   double min_misplaced_share = 0.5;   // a contrario: misplaced only where the outline is supported like a conform element's (share beyond chance)
   double min_share_gain = 0.1;        // a fit beyond tolerance wins when its share beats the best within tolerance by this (negative: may fall short by that much)
-  double min_octant_share = 0.0;      // a contrario: an octant of the element's box whose outline is supported less than this is missing (wrong_shape; 0: off)
-  double octant_min_fraction = 0.1;   // ... counted when it holds at least this fraction of the tested edgelets
+  double max_residual_ratio = 0.6;    // a contrario: a fit beyond tolerance that is supported about as well wins when the best fit within tolerance misses its edges by this many times more (median residual) ...
+  double min_residual_gain_px = 0.5;  // ... and by at least this many pixels more
+  double max_share_loss = 0.05;       // ... where the fit beyond tolerance is supported no less than this below the one within
+  bool shape_test = true;             // a contrario: an octant supported much less than the whole is looked for beside (wrong_shape)
+  double shape_cell_ratio = 0.8;      // ... when its share beyond chance is below this fraction of the whole's
+  double shape_max_fraction = 0.5;    // ... moved on its own along a box axis up to this fraction of the box's extent
+  double shape_min_effect = 0.2;      // ... and the moved half is supported this much more (share beyond chance) than in place
+  int shape_candidates = 5;           // ... at the most voted shifts (each counted)
+  double shape_min_tested_ratio = 0.7;  // ... where the moved half is tested at least this fraction as much as in place
+  double shape_min_fraction = 0.1;    // ... a half holding at least this fraction of the tested edgelets
   double min_contrast_effect = 0.3;   // a pose beyond tolerance wins when its own edgelets are supported this much more (beyond chance) than the judged pose's
   bool expected_contrast = false;     // consider only edgelets that show an edge in the CAD rendered at the pose
   double expected_contrast_search_px = 2.0;  // how near that rendered edge must be
@@ -134,6 +142,8 @@ struct ElementResult {
   ElementPoseResult global_pose;    // the bounded search (when it ran: global_pose.starts > 1)
   PlacementContrast contrast;       // the edgelets telling the found placement (a) from the judged one (b) apart
   double contrast_log10_nfa = 0;    // of the found placement's own edgelets against the judged one's rate
+  HalfShift shape;                  // the shape test's most telling half (shape.measured() when one was tried)
+  double shape_log10_nfa = 0;       // of its moved outline against its rate in place
   double tolerance_mm = 0, tolerance_deg = 0;  // the tolerances applied
 };
 

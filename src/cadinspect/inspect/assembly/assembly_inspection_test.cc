@@ -166,37 +166,10 @@ TEST_F(SweepTest, RotationsOf30And90DegAreDetected) {
 
 // Wrong parts, 3 mm moves and 10 deg turns keep most of an element's edges in place: the
 // paper's matched ratio could not separate them from conform elements (0.40-0.59 against
-// 0.60-0.78). With exact CAD (the simulated station's), the octant shape test and a small
-// share gain for fits beyond tolerance separate them; conform elements stay ok.
-AssemblyInspectionOptions ExactCadOptions() {
-  AssemblyInspectionOptions options;
-  options.min_octant_share = 0.15;
-  options.min_share_gain = -0.05;  // the measured offset decides, where the support is about as good
-  return options;
-}
-
-TEST_F(SweepTest, SubtleDefectsAreDetectedWithExactCadSettings) {
-  const AssemblyInspectionOptions options = ExactCadOptions();
-  for (double error : {0.0, 3.0}) {
-    const SweepRun run = InspectSimulated(nominal_, {}, error, 11, options);
-    for (const auto& e : run.result.elements) EXPECT_EQ(e.decision, Decision::kOk) << error << " px: " << Describe(e);
-  }
-  std::vector<std::string> wrong, moved;
-  for (const auto& name : Elements()) {
-    wrong.push_back(name + ":wrong");
-    moved.push_back(name + ":moved:3,0,0");
-  }
-  ExpectAllDetected(wrong, options);
-  ExpectAllDetected(moved, options);
-  ExpectAllDetected(TurnedAsymmetric(Elements(), "10"), options);
-}
-
-// NOT YET MET with the default options (issue 17 stays open): on the real photographs the
-// CAD is approximate (the castle's hand-made model is 3 px off on average), and the same
-// octant test and share gain call conform castle and LEGO elements nok; the defaults keep
-// real-data specificity, and then 3 mm moves of bolts, 10 deg turns and wrong parts of
-// the simulated sample pass as ok. Run with --gtest_also_run_disabled_tests.
-TEST_F(SweepTest, DISABLED_SubtleDefectsAreDetected) {
+// 0.60-0.78). With the default options, a fit beyond tolerance whose residuals are
+// clearly smaller than the best fit's within tolerance finds the moves and turns, and the
+// shape test (one half of the box found beside on its own) finds the wrong parts.
+TEST_F(SweepTest, SubtleDefectsAreDetected) {
   std::vector<std::string> wrong, moved;
   for (const auto& name : Elements()) {
     wrong.push_back(name + ":wrong");
@@ -205,6 +178,43 @@ TEST_F(SweepTest, DISABLED_SubtleDefectsAreDetected) {
   ExpectAllDetected(wrong);
   ExpectAllDetected(moved);
   ExpectAllDetected(TurnedAsymmetric(Elements(), "10"));
+}
+
+// The sample's wrong brackets, bolts and standoffs are shorter copies (their top half
+// lower); the shape test reports that half and how much lower, within 2 mm of the
+// difference of the two meshes' heights (computed from the meshes here).
+TEST_F(SweepTest, WrongPartsAreWrongShapeWithTheirHeightMeasured) {
+  std::vector<std::string> items;
+  for (const auto& name : Elements()) {
+    ElementKind kind;
+    if (ElementKindFromPartName(name, &kind) && kind != ElementKind::kClip) items.push_back(name + ":wrong");
+  }
+  ASSERT_GE(items.size(), 4u);
+  const std::vector<PartDefect> defects = ParseDefectList(items, nominal_);
+  const SweepRun run = InspectSimulated(nominal_, defects, 1.5, 3);
+  int measured = 0;
+  for (const PartDefect& defect : defects) {
+    const ElementResult& e = Find(run, defect.part);
+    ASSERT_EQ(e.decision, Decision::kNok) << Describe(e);
+    EXPECT_EQ(e.reason, "wrong_shape") << Describe(e);
+    if (!e.shape.measured()) continue;  // decided before (context it hides is seen)
+    ++measured;
+    EXPECT_EQ(e.shape.axis, 2) << Describe(e);
+    EXPECT_EQ(e.shape.side, 1) << Describe(e);
+    const Mesh& nominal_mesh = *nominal_.parts[static_cast<std::size_t>(e.part)].mesh;
+    const double lower = nominal_mesh.bounding_box().max().z() - defect.replacement->bounding_box().max().z();
+    ASSERT_GT(lower, 5.0) << defect.part;
+    EXPECT_NEAR(-e.shape.shift_mm, lower, 2.0) << Describe(e);
+    EXPECT_LT(e.shape_log10_nfa, run.options.log10_nfa) << Describe(e);
+  }
+  EXPECT_GE(measured, 3);
+  // The shape test off: the same wrong parts pass as ok (what the test adds).
+  AssemblyInspectionOptions off;
+  off.shape_test = false;
+  const SweepRun without = InspectSimulated(nominal_, defects, 1.5, 3, off);
+  int ok = 0;
+  for (const PartDefect& defect : defects) ok += Find(without, defect.part).decision == Decision::kOk;
+  EXPECT_GE(ok, static_cast<int>(defects.size()) - 1);
 }
 
 // --expected-contrast: edgelets that show no edge in the CAD rendered at the pose (a crease

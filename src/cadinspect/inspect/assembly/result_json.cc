@@ -76,6 +76,19 @@ Json ResultToJson(const AssemblyInspectionResult& result, const AssemblyInspecti
                                           {"here_supported", element.contrast.b_only.supported},
                                           {"log10_nfa", Round(element.contrast_log10_nfa, 1e2)}};
       }
+      if (element.shape.measured()) {
+        const HalfShift& h = element.shape;
+        part["shape"] = {{"half", std::string(h.side ? "+" : "-") + "xyz"[h.axis]},
+                         {"shift_mm", Round(h.shift_mm, 1e3)},
+                         {"here_tested", h.here.tested},
+                         {"here_supported", h.here.supported},
+                         {"here_share_beyond_chance", Round(ShareBeyondChance(h.here))},
+                         {"there_tested", h.there.tested},
+                         {"there_supported", h.there.supported},
+                         {"there_share_beyond_chance", Round(ShareBeyondChance(h.there))},
+                         {"shifts_counted", h.candidates},
+                         {"log10_nfa", Round(element.shape_log10_nfa, 1e2)}};
+      }
       if (element.pose.measured) {
         part["offset_mm"] = Round(element.pose.offset_mm, 1e3);
         part["offset_deg"] = Round(element.pose.offset_deg, 1e3);
