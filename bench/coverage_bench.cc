@@ -9,10 +9,12 @@
 #include "cadinspect/plan/coverage.h"
 #include "cadinspect/sim/mesh_screens.h"
 #include "cadinspect/sim/pore_station.h"
+#include "cadinspect/util/memory.h"
 
 using namespace cadinspect;
 
 int main() {
+  KeepLargeBlocksForReuse();  // as the cadinspect program does (util/memory.h)
   const MeshScreenModel model = MakeMeshScreenModel(SampleAScreens());
   const Raycaster raycaster(model.assembly);
   const Camera camera = RoboCamCamera();

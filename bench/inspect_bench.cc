@@ -18,6 +18,7 @@
 #include "cadinspect/sim/sample_models.h"
 #include "cadinspect/sim/station.h"
 #include "cadinspect/util/parallel.h"
+#include "cadinspect/util/memory.h"
 
 using namespace cadinspect;
 
@@ -63,6 +64,7 @@ double TimeViewStage(const AssemblyInspector& inspector, const SimulatedViews& s
 }  // namespace
 
 int main(int argc, char** argv) {
+  KeepLargeBlocksForReuse();  // as the cadinspect program does (util/memory.h)
   int runs = 15, warmup = 3, threads = 0;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--runs") && i + 1 < argc) runs = std::atoi(argv[++i]);

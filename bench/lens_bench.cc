@@ -29,6 +29,7 @@
 #include "cadinspect/lens/simulate.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/statistics.h"
+#include "cadinspect/util/memory.h"
 
 using namespace cadinspect;
 
@@ -70,6 +71,7 @@ int PeerPose(const LensPoseSetup& setup, const LensPoseImages& images) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  KeepLargeBlocksForReuse();  // as the cadinspect program does (util/memory.h)
   int lenses = 3, repeat = 3;
   for (int i = 1; i < argc; ++i) {
     const bool has_value = i + 1 < argc;

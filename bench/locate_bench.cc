@@ -50,6 +50,7 @@
 #include "cadinspect/localize/point_cloud.h"
 #include "cadinspect/sim/table_scene.h"
 #include "cadinspect/util/parallel.h"
+#include "cadinspect/util/memory.h"
 
 #ifndef CADINSPECT_BENCH_DIR
 #define CADINSPECT_BENCH_DIR "bench"
@@ -178,6 +179,7 @@ void Usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  KeepLargeBlocksForReuse();  // as the cadinspect program does (util/memory.h)
   int scenes = 10;
   std::uint64_t seed = 1;
   std::string out;

@@ -23,6 +23,7 @@
 #include "cadinspect/sim/sample_models.h"
 #include "cadinspect/sim/station.h"
 #include "cadinspect/util/parallel.h"
+#include "cadinspect/util/memory.h"
 
 using namespace cadinspect;
 
@@ -75,6 +76,7 @@ double TimeStages(const Assembly& assembly, const Camera& camera, const PlanOpti
 }  // namespace
 
 int main(int argc, char** argv) {
+  KeepLargeBlocksForReuse();  // as the cadinspect program does (util/memory.h)
   int runs = 5, warmup = 1, threads = 0, elements = 30;
   bool stages = false;
   for (int i = 1; i < argc; ++i) {

@@ -24,6 +24,7 @@
 #include "cadinspect/compare/shape_context.h"
 #include "cadinspect/inspect/pores/pore_matching.h"
 #include "cadinspect/sim/random.h"
+#include "cadinspect/util/memory.h"
 
 #ifndef CADINSPECT_BENCH_DIR
 #define CADINSPECT_BENCH_DIR "bench"
@@ -43,6 +44,7 @@ double Median(std::vector<double> v) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  KeepLargeBlocksForReuse();  // as the cadinspect program does (util/memory.h)
   int pores = 2000, runs = 15;
   double removed = 0.1, gate = 20, pitch = 33, sigma = 3;
   std::uint64_t seed = 1;

@@ -20,6 +20,7 @@
 #include "cadinspect/render/partitioned_render.h"
 #include "cadinspect/sim/mesh_screens.h"
 #include "cadinspect/sim/pore_station.h"
+#include "cadinspect/util/memory.h"
 
 using namespace cadinspect;
 
@@ -45,6 +46,7 @@ double Time(int runs, int warmup, const F& f) {
 }  // namespace
 
 int main(int argc, char** argv) {
+  KeepLargeBlocksForReuse();  // as the cadinspect program does (util/memory.h)
   int runs = 5, warmup = 1, tile = 100, workers = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--runs")) runs = std::atoi(argv[i + 1]);

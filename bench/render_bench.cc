@@ -31,6 +31,7 @@
 #include "cadinspect/render/raycaster.h"
 #include "cadinspect/render/renderer.h"
 #include "cadinspect/util/parallel.h"
+#include "cadinspect/util/memory.h"
 
 namespace {
 
@@ -110,6 +111,7 @@ std::filesystem::path Sibling(const std::filesystem::path& file, const std::stri
 }  // namespace
 
 int main(int argc, char** argv) {
+  cadinspect::KeepLargeBlocksForReuse();  // as the cadinspect program does (util/memory.h)
   int runs = 15, warmup = 3, threads = 0, grid_x = 820, grid_y = 610, tile = 16;
   int raster_tile = 64;
   bool streams = false, robust = true, part_id_only = false, raycast = false, compare = false;

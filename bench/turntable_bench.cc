@@ -39,6 +39,7 @@
 #include "cadinspect/turntable/turntable_inspection.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/statistics.h"
+#include "cadinspect/util/memory.h"
 
 using namespace cadinspect;
 namespace fs = std::filesystem;
@@ -113,6 +114,7 @@ void Usage() {
 }  // namespace
 
 int main(int argc, char** argv) {
+  KeepLargeBlocksForReuse();  // as the cadinspect program does (util/memory.h)
   double alpha = 1.0, calibration_step = 10.0;
   std::string part = "scratches", out;
   int repeat = 1;

@@ -8,6 +8,7 @@
 #include "commands.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/log.h"
+#include "cadinspect/util/memory.h"
 
 namespace {
 
@@ -16,6 +17,7 @@ constexpr const char* kVersion = CADINSPECT_VERSION;
 }  // namespace
 
 int main(int argc, char** argv) {
+  cadinspect::KeepLargeBlocksForReuse();  // large images freed and allocated again (util/memory.h)
   CLI::App app{"cadinspect: inspect manufactured parts and assemblies against their CAD model"};
   app.require_subcommand(0, 1);
   std::string log_level = "warn";
