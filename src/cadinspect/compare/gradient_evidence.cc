@@ -1,6 +1,7 @@
 #include "cadinspect/compare/gradient_evidence.h"
 
 #include <opencv2/imgproc.hpp>
+#include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -49,9 +50,11 @@ GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOpti
   // Rayleigh: the q-quantile of the magnitude is sigma * sqrt(-2 ln(1 - q)).
   const double rayleigh = std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile));
   cv::Mat tiles(tiles_y, tiles_x, CV_32F);
-  tbb::parallel_for(0, tiles_y * tiles_x, [&](int t) {
+  tbb::parallel_for(tbb::blocked_range<int>(0, tiles_y * tiles_x, 16), [&](const tbb::blocked_range<int>& range) {
+   std::vector<float> values;
+   for (int t = range.begin(); t != range.end(); ++t) {
     const int ty = t / tiles_x, tx = t % tiles_x;
-    std::vector<float> values;
+    values.clear();
     const int x0 = tx * tile, y0 = ty * tile, x1 = std::min(width, x0 + tile), y1 = std::min(height, y0 + tile);
     values.reserve(static_cast<std::size_t>((x1 - x0) * (y1 - y0)));
     for (int y = y0; y < y1; ++y) {
@@ -61,6 +64,7 @@ GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOpti
     const auto q = values.begin() + static_cast<std::ptrdiff_t>(options.noise_quantile * (values.size() - 1));
     std::nth_element(values.begin(), q, values.end());
     tiles.at<float>(ty, tx) = static_cast<float>(std::max(options.min_noise, *q / rayleigh));
+   }
   });
   {
     std::vector<float> all(tiles.begin<float>(), tiles.end<float>());
@@ -73,7 +77,8 @@ GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOpti
   out.edges = cv::Mat::zeros(height, width, CV_8U);
   const float k = static_cast<float>(options.k_sigma);
   const float tan22 = 0.41421356f, tan67 = 2.41421356f;
-  tbb::parallel_for(1, height - 1, [&](int y) {
+  tbb::parallel_for(tbb::blocked_range<int>(1, height - 1, 32), [&](const tbb::blocked_range<int>& range) {
+   for (int y = range.begin(); y != range.end(); ++y) {
     const float* m = out.magnitude.ptr<float>(y);
     const float* mu = out.magnitude.ptr<float>(y - 1);
     const float* md = out.magnitude.ptr<float>(y + 1);
@@ -101,6 +106,7 @@ GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOpti
       }
       if (v >= a && v > b) e[x] = 255;
     }
+   }
   });
   return out;
 }

@@ -521,8 +521,13 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   // from there. A fit that settles beyond tolerance (by more than twice its uncertainty)
   // and is supported clearly better than the best placement within tolerance measures a
   // small misplacement (a few millimetres, a few degrees).
-  const bool on_bound = pose.measured && (pose.offset_mm >= 0.95 * element->tolerance_mm ||
-                                          pose.offset_deg >= 0.95 * element->tolerance_deg);
+  // Not a bound worth measuring beyond: a move or turn the views cannot measure (its
+  // two-sigma uncertainty as large as the tolerance: along the line of sight of a single
+  // view); the fit without bounds could not tell it from tolerance either.
+  const bool on_bound =
+      pose.measured &&
+      ((pose.offset_mm >= 0.95 * element->tolerance_mm && 2 * pose.sigma_mm < element->tolerance_mm) ||
+       (pose.offset_deg >= 0.95 * element->tolerance_deg && 2 * pose.sigma_deg < element->tolerance_deg));
   // The measured offset reported is the fit without bounds from the nominal placement
   // (the bounded one only judges); the bounded one when they agree.
   ElementPoseResult unbounded = pose;
