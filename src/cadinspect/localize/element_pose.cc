@@ -274,6 +274,20 @@ std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, c
   return cells;
 }
 
+SupportCount SupportOfHalf(const std::array<SupportCount, 8>& octants, int axis, int side) {
+  SupportCount half;
+  double chance = 0;
+  for (int cell = 0; cell < 8; ++cell) {
+    if (((cell >> axis) & 1) != side) continue;
+    const SupportCount& k = octants[static_cast<std::size_t>(cell)];
+    half.tested += k.tested;
+    half.supported += k.supported;
+    chance += k.chance * k.tested;
+  }
+  half.chance = half.tested > 0 ? chance / half.tested : 1.0;
+  return half;
+}
+
 HalfShift BestHalfShift(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
                         const Rigid3& world_from_part, int axis, int side, double min_shift_mm, double max_fraction,
                         int candidates) {
@@ -351,16 +365,7 @@ HalfShift BestHalfShift(const ElementPoseContext& context, const std::vector<Ele
     const double shift = bin * bin_mm;
     const std::array<SupportCount, 8> cells =
         SupportByOctant(context, views, world_from_part * Rigid3::Translation(shift * Eigen::Vector3d::Unit(axis)));
-    SupportCount c;
-    double chance = 0;
-    for (int cell = 0; cell < 8; ++cell) {
-      if (((cell >> axis) & 1) != side) continue;
-      const SupportCount& k = cells[static_cast<std::size_t>(cell)];
-      c.tested += k.tested;
-      c.supported += k.supported;
-      chance += k.chance * k.tested;
-    }
-    c.chance = c.tested > 0 ? chance / c.tested : 1.0;
+    const SupportCount c = SupportOfHalf(cells, axis, side);
     ++out.candidates;
     const double share = ShareBeyondChance(c);
     if (share > best_share) {

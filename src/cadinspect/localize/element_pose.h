@@ -116,6 +116,10 @@ PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std
 std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
                                             const Rigid3& world_from_part);
 
+// The octants of one half of the box (bit `axis` of the octant index equal to `side`)
+// pooled: counts add, the chance level is their tested-weighted mean.
+SupportCount SupportOfHalf(const std::array<SupportCount, 8>& octants, int axis, int side);
+
 // The shape test (issue 17): one half of the element's outline moved on its own along
 // the box axis that splits it. A part that is shorter or longer than the CAD's along an
 // axis (a shorter leg, a lower flange, a shorter shaft) shows the outline of that half

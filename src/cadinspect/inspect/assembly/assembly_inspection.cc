@@ -624,16 +624,7 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
     // half is only unseen (no contrast there), nothing is found beside.
     for (int axis = 0; axis < 3; ++axis)
       for (int side = 0; side < 2; ++side) {
-        SupportCount half;
-        double chance = 0;
-        for (int cell = 0; cell < 8; ++cell) {
-          if (((cell >> axis) & 1) != side) continue;
-          const SupportCount& k = octants[static_cast<std::size_t>(cell)];
-          half.tested += k.tested;
-          half.supported += k.supported;
-          chance += k.chance * k.tested;
-        }
-        half.chance = half.tested > 0 ? chance / half.tested : 1.0;
+        const SupportCount half = SupportOfHalf(octants, axis, side);
         if (half.tested < std::max<double>(options_.min_considered, options_.shape_min_fraction * judged.tested)) continue;
         if (ShareBeyondChance(half) >= options_.shape_cell_ratio * element->support_share) continue;
         const HalfShift moved = BestHalfShift(context, pose_views, judged_world_from_part, axis, side,
