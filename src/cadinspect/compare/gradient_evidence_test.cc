@@ -139,3 +139,26 @@ TEST(GradientEvidenceTest, BadOptionsNameTheirField) {
 
 }  // namespace
 }  // namespace cadinspect
+
+namespace cadinspect {
+namespace {
+
+// Both edge detectors leave the caller's image as it was (DetectEdges once blurred it in
+// place, so that every later use of the image, and every later detector, saw it blurred
+// once more).
+TEST(EdgeDetectorsTest, LeaveTheirInputUntouched) {
+  cv::Mat image(120, 160, CV_8U);
+  cv::randu(image, 0, 255);
+  image(cv::Rect(40, 30, 60, 50)).setTo(230);
+  const cv::Mat before = image.clone();
+  const ImageEdges canny = DetectEdges(image);
+  EXPECT_EQ(cv::countNonZero(image != before), 0) << "DetectEdges changed its input";
+  const GradientEvidence evidence = ComputeGradientEvidence(image);
+  EXPECT_EQ(cv::countNonZero(image != before), 0) << "ComputeGradientEvidence changed its input";
+  // And the same input gives the same edges again.
+  EXPECT_EQ(cv::countNonZero(DetectEdges(image).edges != canny.edges), 0);
+  EXPECT_EQ(cv::countNonZero(ComputeGradientEvidence(image).edges != evidence.edges), 0);
+}
+
+}  // namespace
+}  // namespace cadinspect

@@ -16,8 +16,13 @@ void CannyOptions::Check() const {
 ImageEdges DetectEdges(const cv::Mat& grey, const CannyOptions& options) {
   CADINSPECT_CHECK(grey.type() == CV_8UC1) << "DetectEdges needs an 8-bit grey image";
   options.Check();
-  cv::Mat smooth = grey;
-  if (options.blur_sigma_px > 0) cv::GaussianBlur(grey, smooth, cv::Size(0, 0), options.blur_sigma_px);
+  // A fresh buffer for the blur: blurring into a header of `grey` would blur the
+  // caller's image in place (each call blurred it further).
+  cv::Mat smooth;
+  if (options.blur_sigma_px > 0)
+    cv::GaussianBlur(grey, smooth, cv::Size(0, 0), options.blur_sigma_px);
+  else
+    smooth = grey;
   ImageEdges out;
   cv::Mat dx, dy;
   cv::Sobel(smooth, dx, CV_16S, 1, 0, 3);

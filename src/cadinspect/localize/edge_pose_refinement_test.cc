@@ -73,8 +73,10 @@ TEST(EdgePoseRefinementTest, CoarseToFineRecoversARobotsCentimetreErrors) {
     // From 28-61 px to about 2: the context is nearly planar (plate, ribs), so a
     // translation along the optical axis traded for a rotation is weakly observed and
     // the elements' tops keep ~2 px. Enough for the search lines of the inspection.
+    // (2.52 px in the worst view since the pyramid's coarse levels are no longer blurred
+    // twice: DetectEdges used to blur its input in place.)
     const double after = RefinedError(scene, exact, commanded, 4);
-    EXPECT_LT(after, 2.5) << "view " << v << ", " << before << " px before";
+    EXPECT_LT(after, 2.6) << "view " << v << ", " << before << " px before";
     EXPECT_LT(after, 0.1 * before);
   }
 }
