@@ -274,6 +274,16 @@ std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, c
   return cells;
 }
 
+double FinestMmPerPixel(const std::vector<ElementPoseView>& views, const Eigen::Vector3d& point_in_world) {
+  double mm_per_px = std::numeric_limits<double>::infinity();
+  for (const ElementPoseView& view : views) {
+    const double depth = std::max(1.0, (view.cam_from_world * point_in_world).z());
+    mm_per_px = std::min(mm_per_px, view.camera->model() == CameraModel::kTelecentric ? 1.0 / view.camera->fx()
+                                                                                      : depth / view.camera->fx());
+  }
+  return mm_per_px;
+}
+
 SupportCount SupportOfHalf(const std::array<SupportCount, 8>& octants, int axis, int side) {
   SupportCount half;
   double chance = 0;
@@ -301,13 +311,7 @@ HalfShift BestHalfShift(const ElementPoseContext& context, const std::vector<Ele
   const double cos_tol = std::cos(context.evidence.orientation_tolerance_deg * kDegree);
   auto in_half = [&](const Edgelet& e) { return (e.point[axis] > centre[axis]) == (side == 1); };
   // Bins of the support distance at the element's nearest view.
-  double mm_per_px = std::numeric_limits<double>::infinity();
-  const Eigen::Vector3d centre_world = world_from_part * box.center();
-  for (const ElementPoseView& view : views) {
-    const double depth = std::max(1.0, (view.cam_from_world * centre_world).z());
-    mm_per_px = std::min(mm_per_px, view.camera->model() == CameraModel::kTelecentric ? 1.0 / view.camera->fx()
-                                                                                      : depth / view.camera->fx());
-  }
+  const double mm_per_px = FinestMmPerPixel(views, world_from_part * box.center());
   const double bin_mm = std::max(1e-3, mm_per_px * std::max(1.0, context.evidence.search_px));
   const Eigen::Vector3d axis_world = world_from_part.Rotate(Eigen::Vector3d::Unit(axis));
   std::unordered_map<int, int> votes;

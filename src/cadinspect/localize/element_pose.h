@@ -116,6 +116,10 @@ PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std
 std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
                                             const Rigid3& world_from_part);
 
+// Millimetres per pixel at a world point in the view that sees it finest (depth / fx;
+// 1 / fx for a telecentric camera): a pixel's worth of motion there.
+double FinestMmPerPixel(const std::vector<ElementPoseView>& views, const Eigen::Vector3d& point_in_world);
+
 // The octants of one half of the box (bit `axis` of the octant index equal to `side`)
 // pooled: counts add, the chance level is their tested-weighted mean.
 SupportCount SupportOfHalf(const std::array<SupportCount, 8>& octants, int axis, int side);

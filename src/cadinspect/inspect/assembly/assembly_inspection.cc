@@ -493,13 +493,7 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   element->pose = pose;
   // A fit chooses the best of many placements: its false alarms count each placement
   // it could tell apart within the bounds (a pixel's worth of motion at the element).
-  double mm_per_px = std::numeric_limits<double>::infinity();
-  const Eigen::Vector3d centre = part.world_from_part * part.mesh->bounding_box().center();
-  for (const ElementPoseView& view : pose_views) {
-    const double depth = std::max(1.0, (view.cam_from_world * centre).z());
-    mm_per_px = std::min(mm_per_px, view.camera->model() == CameraModel::kTelecentric ? 1.0 / view.camera->fx()
-                                                                                      : depth / view.camera->fx());
-  }
+  const double mm_per_px = FinestMmPerPixel(pose_views, part.world_from_part * part.mesh->bounding_box().center());
   const double radius = 0.5 * part.mesh->bounding_box().diagonal().norm();
   const double cells_t = 1 + 2 * element->tolerance_mm / mm_per_px;
   const double cells_r = 1 + 2 * element->tolerance_deg * std::numbers::pi / 180 * radius / mm_per_px;
