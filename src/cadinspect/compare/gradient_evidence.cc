@@ -1,11 +1,13 @@
 #include "cadinspect/compare/gradient_evidence.h"
 
+#include <opencv2/core/hal/intrin.hpp>
 #include <opencv2/imgproc.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
 #include <cmath>
+#include <cstdint>
 #include <numbers>
 
 #include "cadinspect/util/check.h"
@@ -49,20 +51,39 @@ GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOpti
   const int tiles_x = (width + tile - 1) / tile, tiles_y = (height + tile - 1) / tile;
   // Rayleigh: the q-quantile of the magnitude is sigma * sqrt(-2 ln(1 - q)).
   const double rayleigh = std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile));
+  // The tile quantile, exactly, without sorting a tile: the magnitude quantised to
+  // 1/64 (a monotone map, so ranks are kept) is counted in a histogram, which gives the
+  // bin that holds the quantile's rank; only that bin's values are then selected.
+  constexpr double kBinsPerUnit = 64;
+  constexpr int kBins = 1024;  // the last bin holds everything from 16 Sobel units up
+  cv::Mat quantised;
+  out.magnitude.convertTo(quantised, CV_16U, kBinsPerUnit);
   cv::Mat tiles(tiles_y, tiles_x, CV_32F);
   tbb::parallel_for(tbb::blocked_range<int>(0, tiles_y * tiles_x, 16), [&](const tbb::blocked_range<int>& range) {
-   std::vector<float> values;
+   std::vector<int> histogram(kBins);
+   std::vector<float> in_bin;
    for (int t = range.begin(); t != range.end(); ++t) {
     const int ty = t / tiles_x, tx = t % tiles_x;
-    values.clear();
     const int x0 = tx * tile, y0 = ty * tile, x1 = std::min(width, x0 + tile), y1 = std::min(height, y0 + tile);
-    values.reserve(static_cast<std::size_t>((x1 - x0) * (y1 - y0)));
+    std::fill(histogram.begin(), histogram.end(), 0);
     for (int y = y0; y < y1; ++y) {
-      const float* row = out.magnitude.ptr<float>(y);
-      values.insert(values.end(), row + x0, row + x1);
+      const std::uint16_t* q = quantised.ptr<std::uint16_t>(y);
+      for (int x = x0; x < x1; ++x) ++histogram[std::min<int>(q[x], kBins - 1)];
     }
-    const auto q = values.begin() + static_cast<std::ptrdiff_t>(options.noise_quantile * (values.size() - 1));
-    std::nth_element(values.begin(), q, values.end());
+    const std::size_t count = static_cast<std::size_t>(x1 - x0) * static_cast<std::size_t>(y1 - y0);
+    const std::size_t rank = static_cast<std::size_t>(options.noise_quantile * (count - 1));
+    std::size_t below = 0;
+    int bin = 0;
+    while (below + static_cast<std::size_t>(histogram[bin]) <= rank) below += static_cast<std::size_t>(histogram[bin++]);
+    in_bin.clear();
+    for (int y = y0; y < y1; ++y) {
+      const std::uint16_t* q = quantised.ptr<std::uint16_t>(y);
+      const float* m = out.magnitude.ptr<float>(y);
+      for (int x = x0; x < x1; ++x)
+        if (std::min<int>(q[x], kBins - 1) == bin) in_bin.push_back(m[x]);
+    }
+    const auto q = in_bin.begin() + static_cast<std::ptrdiff_t>(rank - below);
+    std::nth_element(in_bin.begin(), q, in_bin.end());
     tiles.at<float>(ty, tx) = static_cast<float>(std::max(options.min_noise, *q / rayleigh));
    }
   });
@@ -77,6 +98,9 @@ GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOpti
   out.edges = cv::Mat::zeros(height, width, CV_8U);
   const float k = static_cast<float>(options.k_sigma);
   const float tan22 = 0.41421356f, tan67 = 2.41421356f;
+  // The neighbour pair across the gradient: left/right, up/down or one of the diagonals,
+  // chosen per pixel; four pixels at a time with OpenCV's universal intrinsics (all
+  // candidates loaded, the pair selected by masks), the same test as the scalar tail.
   tbb::parallel_for(tbb::blocked_range<int>(1, height - 1, 32), [&](const tbb::blocked_range<int>& range) {
    for (int y = range.begin(); y != range.end(); ++y) {
     const float* m = out.magnitude.ptr<float>(y);
@@ -86,7 +110,28 @@ GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOpti
     const float* gy = out.gy.ptr<float>(y);
     const float* noise = out.noise.ptr<float>(y);
     std::uint8_t* e = out.edges.ptr<std::uint8_t>(y);
-    for (int x = 1; x < width - 1; ++x) {
+    int x = 1;
+#if CV_SIMD128
+    const cv::v_float32x4 v_tan22 = cv::v_setall_f32(tan22), v_tan67 = cv::v_setall_f32(tan67);
+    const cv::v_float32x4 v_k = cv::v_setall_f32(k), zero = cv::v_setzero_f32();
+    auto four = [&](int i) {
+      const cv::v_float32x4 v = cv::v_load(m + i);
+      const cv::v_float32x4 gxv = cv::v_load(gx + i), gyv = cv::v_load(gy + i);
+      const cv::v_float32x4 ax = cv::v_abs(gxv), ay = cv::v_abs(gyv);
+      const cv::v_float32x4 horizontal = ay <= v_tan22 * ax, vertical = ay >= v_tan67 * ax;
+      const cv::v_float32x4 main_diagonal =
+          cv::v_reinterpret_as_f32(cv::v_reinterpret_as_u32(gxv > zero) == cv::v_reinterpret_as_u32(gyv > zero));
+      const cv::v_float32x4 a = cv::v_select(
+          horizontal, cv::v_load(m + i - 1),
+          cv::v_select(vertical, cv::v_load(mu + i), cv::v_select(main_diagonal, cv::v_load(mu + i - 1), cv::v_load(mu + i + 1))));
+      const cv::v_float32x4 b = cv::v_select(
+          horizontal, cv::v_load(m + i + 1),
+          cv::v_select(vertical, cv::v_load(md + i), cv::v_select(main_diagonal, cv::v_load(md + i + 1), cv::v_load(md + i - 1))));
+      return cv::v_reinterpret_as_u32((v > v_k * cv::v_load(noise + i)) & (v >= a) & (v > b));
+    };
+    for (; x + 16 <= width - 1; x += 16) cv::v_store(e + x, cv::v_pack_b(four(x), four(x + 4), four(x + 8), four(x + 12)));
+#endif
+    for (; x < width - 1; ++x) {
       const float v = m[x];
       if (v <= k * noise[x]) continue;
       const float ax = std::abs(gx[x]), ay = std::abs(gy[x]);

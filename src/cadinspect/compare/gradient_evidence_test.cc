@@ -7,7 +7,11 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cmath>
+#include <numbers>
 #include <random>
+#include <tuple>
+#include <vector>
+#include <algorithm>
 
 #include "cadinspect/compare/image_edges.h"
 #include "cadinspect/testing/testing.h"
@@ -107,6 +111,64 @@ TEST(GradientEvidenceTest, OnNoiseAndTextureSupportIsAtChanceLevel) {
     EXPECT_GT(Log10Nfa(count.tested, count.supported, count.chance, 1.0 / 3, 10), 0)
         << count.supported << " of " << count.tested << " at chance " << count.chance;
     EXPECT_NEAR(static_cast<double>(count.supported) / count.tested, count.chance, 0.15);
+  }
+}
+
+// The fast paths (the tile quantile through a histogram, the non-maximum suppression
+// four pixels at a time) against the definitions written directly: a full sort of each
+// tile and a per-pixel comparison with the two neighbours across the gradient. Images
+// with texture, steps, saturation and odd sizes (tiles cut at the border, a scalar tail
+// in each row), noise tiles of several sizes.
+TEST(GradientEvidenceTest, EqualsTheDirectDefinitionOnTexturedImages) {
+  std::mt19937 random(11);
+  for (const auto [width, height, tile] : {std::tuple{333, 201, 48}, std::tuple{640, 480, 17}, std::tuple{97, 53, 64}}) {
+    cv::Mat image = NoiseImage(width, height, 110, 3, random());
+    for (int i = 0; i < 12; ++i) {  // bright and dark rectangles, some saturated
+      const int x = static_cast<int>(random() % width), y = static_cast<int>(random() % height);
+      cv::rectangle(image, cv::Rect(x, y, 5 + static_cast<int>(random() % 80), 5 + static_cast<int>(random() % 60)),
+                    cv::Scalar(static_cast<double>(random() % 256)), cv::FILLED);
+    }
+    cv::GaussianBlur(image, image, cv::Size(0, 0), 0.7);
+    EvidenceOptions options;
+    options.noise_tile_px = tile;
+    const GradientEvidence evidence = ComputeGradientEvidence(image, options);
+    const double rayleigh = std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile));
+    const int tiles_x = (width + tile - 1) / tile, tiles_y = (height + tile - 1) / tile;
+    cv::Mat tiles(tiles_y, tiles_x, CV_32F);
+    for (int ty = 0; ty < tiles_y; ++ty)
+      for (int tx = 0; tx < tiles_x; ++tx) {
+        std::vector<float> values;
+        for (int y = ty * tile; y < std::min(height, (ty + 1) * tile); ++y)
+          for (int x = tx * tile; x < std::min(width, (tx + 1) * tile); ++x) values.push_back(evidence.magnitude.at<float>(y, x));
+        std::sort(values.begin(), values.end());
+        const float q = values[static_cast<std::size_t>(options.noise_quantile * (values.size() - 1))];
+        tiles.at<float>(ty, tx) = static_cast<float>(std::max(options.min_noise, q / rayleigh));
+      }
+    cv::Mat noise;
+    cv::resize(tiles, noise, cv::Size(width, height), 0, 0, cv::INTER_LINEAR);
+    EXPECT_EQ(cv::norm(noise, evidence.noise, cv::NORM_INF), 0.0) << width << "x" << height;
+    int differing = 0, edges = 0;
+    const cv::Mat& m = evidence.magnitude;
+    for (int y = 0; y < height; ++y)
+      for (int x = 0; x < width; ++x) {
+        bool edge = false;
+        if (x > 0 && y > 0 && x < width - 1 && y < height - 1 && m.at<float>(y, x) > options.k_sigma * noise.at<float>(y, x)) {
+          // The gradient's direction rounded to the nearest of the 8 neighbours, taken
+          // pointing down (or right), so that `a` is the neighbour above (or left).
+          const double angle = std::atan2(evidence.gy.at<float>(y, x), evidence.gx.at<float>(y, x));
+          const double sector = std::lround(angle / (std::numbers::pi / 4)) * std::numbers::pi / 4;
+          int dx = static_cast<int>(std::lround(std::cos(sector))), dy = static_cast<int>(std::lround(std::sin(sector)));
+          if (dy < 0 || (dy == 0 && dx < 0)) dx = -dx, dy = -dy;
+          const float v = m.at<float>(y, x), a = m.at<float>(y - dy, x - dx), b = m.at<float>(y + dy, x + dx);
+          edge = v >= a && v > b;
+        }
+        edges += edge;
+        differing += edge != evidence.IsEdge(x, y);
+      }
+    EXPECT_GT(edges, width * height / 100);
+    // Rounding the angle and the code's tangent test can differ only on the 22.5 and
+    // 67.5 degree lines.
+    EXPECT_LE(differing, edges / 500) << width << "x" << height << ": " << differing << " of " << edges;
   }
 }
 
