@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 
 #include "cadinspect/util/check.h"
@@ -51,40 +52,61 @@ GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOpti
   const int tiles_x = (width + tile - 1) / tile, tiles_y = (height + tile - 1) / tile;
   // Rayleigh: the q-quantile of the magnitude is sigma * sqrt(-2 ln(1 - q)).
   const double rayleigh = std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile));
-  // The tile quantile, exactly, without sorting a tile: the magnitude quantised to
-  // 1/64 (a monotone map, so ranks are kept) is counted in a histogram, which gives the
-  // bin that holds the quantile's rank; only that bin's values are then selected.
-  constexpr double kBinsPerUnit = 64;
-  constexpr int kBins = 1024;  // the last bin holds everything from 16 Sobel units up
-  cv::Mat quantised;
-  out.magnitude.convertTo(quantised, CV_16U, kBinsPerUnit);
+  // The tile quantile, exactly, without sorting a tile. The input is 8-bit and so is its
+  // blur, so the Sobel components are integers and the squared magnitude is an integer
+  // (below 2^22, exact in float): a histogram of it, clipped at kSquares, gives the
+  // quantile's rank exactly, and the quantile is the square root of its bin (the same
+  // float as cv::magnitude's). A tile whose quantile lies beyond the clip (gradient noise
+  // of tens of grey levels) is selected the slow way.
+  constexpr int kSquares = 1024;
+  cv::Mat squares(height, width, CV_16U);
+  tbb::parallel_for(tbb::blocked_range<int>(0, height, 64), [&](const tbb::blocked_range<int>& range) {
+    for (int y = range.begin(); y != range.end(); ++y) {
+      const float* gx = out.gx.ptr<float>(y);
+      const float* gy = out.gy.ptr<float>(y);
+      std::uint16_t* q = squares.ptr<std::uint16_t>(y);
+      for (int x = 0; x < width; ++x)
+        q[x] = static_cast<std::uint16_t>(std::min(gx[x] * gx[x] + gy[x] * gy[x], static_cast<float>(kSquares)));
+    }
+  });
   cv::Mat tiles(tiles_y, tiles_x, CV_32F);
   tbb::parallel_for(tbb::blocked_range<int>(0, tiles_y * tiles_x, 16), [&](const tbb::blocked_range<int>& range) {
-   std::vector<int> histogram(kBins);
-   std::vector<float> in_bin;
+   constexpr int kWays = 4;  // interleaved histograms: runs of one value would serialise the counts
+   std::vector<int> histograms(kWays * (kSquares + 1));
+   std::vector<float> values;
    for (int t = range.begin(); t != range.end(); ++t) {
     const int ty = t / tiles_x, tx = t % tiles_x;
     const int x0 = tx * tile, y0 = ty * tile, x1 = std::min(width, x0 + tile), y1 = std::min(height, y0 + tile);
-    std::fill(histogram.begin(), histogram.end(), 0);
+    std::fill(histograms.begin(), histograms.end(), 0);
     for (int y = y0; y < y1; ++y) {
-      const std::uint16_t* q = quantised.ptr<std::uint16_t>(y);
-      for (int x = x0; x < x1; ++x) ++histogram[std::min<int>(q[x], kBins - 1)];
+      const std::uint16_t* q = squares.ptr<std::uint16_t>(y);
+      int x = x0;
+      for (; x + kWays <= x1; x += kWays)
+        for (int j = 0; j < kWays; ++j) ++histograms[j * (kSquares + 1) + q[x + j]];
+      for (; x < x1; ++x) ++histograms[q[x]];
     }
     const std::size_t count = static_cast<std::size_t>(x1 - x0) * static_cast<std::size_t>(y1 - y0);
     const std::size_t rank = static_cast<std::size_t>(options.noise_quantile * (count - 1));
     std::size_t below = 0;
     int bin = 0;
-    while (below + static_cast<std::size_t>(histogram[bin]) <= rank) below += static_cast<std::size_t>(histogram[bin++]);
-    in_bin.clear();
-    for (int y = y0; y < y1; ++y) {
-      const std::uint16_t* q = quantised.ptr<std::uint16_t>(y);
-      const float* m = out.magnitude.ptr<float>(y);
-      for (int x = x0; x < x1; ++x)
-        if (std::min<int>(q[x], kBins - 1) == bin) in_bin.push_back(m[x]);
+    for (; bin < kSquares; ++bin) {
+      std::size_t in = 0;
+      for (int j = 0; j < kWays; ++j) in += static_cast<std::size_t>(histograms[j * (kSquares + 1) + bin]);
+      if (below + in > rank) break;
+      below += in;
     }
-    const auto q = in_bin.begin() + static_cast<std::ptrdiff_t>(rank - below);
-    std::nth_element(in_bin.begin(), q, in_bin.end());
-    tiles.at<float>(ty, tx) = static_cast<float>(std::max(options.min_noise, *q / rayleigh));
+    float quantile = std::sqrt(static_cast<float>(bin));
+    if (bin == kSquares) {
+      values.clear();
+      for (int y = y0; y < y1; ++y) {
+        const float* m = out.magnitude.ptr<float>(y);
+        values.insert(values.end(), m + x0, m + x1);
+      }
+      const auto at = values.begin() + static_cast<std::ptrdiff_t>(rank);
+      std::nth_element(values.begin(), at, values.end());
+      quantile = *at;
+    }
+    tiles.at<float>(ty, tx) = static_cast<float>(std::max(options.min_noise, quantile / rayleigh));
    }
   });
   {

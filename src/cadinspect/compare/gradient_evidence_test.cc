@@ -118,11 +118,14 @@ TEST(GradientEvidenceTest, OnNoiseAndTextureSupportIsAtChanceLevel) {
 // four pixels at a time) against the definitions written directly: a full sort of each
 // tile and a per-pixel comparison with the two neighbours across the gradient. Images
 // with texture, steps, saturation and odd sizes (tiles cut at the border, a scalar tail
-// in each row), noise tiles of several sizes.
+// in each row), noise tiles of several sizes, and one so noisy (no blur) that the tile
+// quantiles lie beyond the histogram's clip.
 TEST(GradientEvidenceTest, EqualsTheDirectDefinitionOnTexturedImages) {
   std::mt19937 random(11);
-  for (const auto [width, height, tile] : {std::tuple{333, 201, 48}, std::tuple{640, 480, 17}, std::tuple{97, 53, 64}}) {
-    cv::Mat image = NoiseImage(width, height, 110, 3, random());
+  for (const auto [width, height, tile, sigma, blur] :
+       {std::tuple{333, 201, 48, 3.0, 1.0}, std::tuple{640, 480, 17, 3.0, 1.0}, std::tuple{97, 53, 64, 3.0, 1.0},
+        std::tuple{200, 150, 32, 30.0, 0.0}}) {
+    cv::Mat image = NoiseImage(width, height, 110, sigma, random());
     for (int i = 0; i < 12; ++i) {  // bright and dark rectangles, some saturated
       const int x = static_cast<int>(random() % width), y = static_cast<int>(random() % height);
       cv::rectangle(image, cv::Rect(x, y, 5 + static_cast<int>(random() % 80), 5 + static_cast<int>(random() % 60)),
@@ -131,7 +134,9 @@ TEST(GradientEvidenceTest, EqualsTheDirectDefinitionOnTexturedImages) {
     cv::GaussianBlur(image, image, cv::Size(0, 0), 0.7);
     EvidenceOptions options;
     options.noise_tile_px = tile;
+    options.blur_sigma_px = blur;
     const GradientEvidence evidence = ComputeGradientEvidence(image, options);
+    if (sigma > 10) EXPECT_GT(evidence.median_noise * std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile)), 32.0);
     const double rayleigh = std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile));
     const int tiles_x = (width + tile - 1) / tile, tiles_y = (height + tile - 1) / tile;
     cv::Mat tiles(tiles_y, tiles_x, CV_32F);
