@@ -157,6 +157,71 @@ TEST(FilterTest, SparseRaysGiveTheSameAnswerAsDenseContextImages) {
   EXPECT_GT(considered, 500);
 }
 
+// A sampler that keeps its samples answers as the rays do, casts each pixel once, and
+// gives the filters the same answer at every placement of a pose search as casting
+// the search lines afresh.
+TEST(ContextSamplerTest, KeptSamplesEqualFreshRaysAndAreCastOnce) {
+  const Assembly assembly = MakeSampleAssembly({});
+  const Raycaster raycaster(assembly);
+  const Camera camera = Camera::Pinhole(640, 480, 900, 900, 319.5, 239.5);
+  OrbitOptions orbit;
+  orbit.count = 2;
+  const ViewSet views = MakeOrbitViews(assembly, camera, orbit);
+  const int part = assembly.InspectedPartIndices().front();
+  const Part& p = assembly.parts[static_cast<std::size_t>(part)];
+  const EdgeletModel model = ComputeEdgeletModel(*p.mesh);
+  FilterOptions filter;
+  std::mt19937 random(5);
+  for (const View& view : views.views) {
+    const ContextSampler kept(raycaster, camera, view.cam_from_world, part);
+    // Pixels: a block twice (the second time from the kept samples) and scattered ones.
+    std::vector<Eigen::Vector2i> pixels;
+    for (int y = 200; y < 260; ++y)
+      for (int x = 280; x < 360; ++x) pixels.emplace_back(x, y);
+    std::vector<ContextSample> first, again, scattered;
+    kept.Sample(pixels, &first);
+    EXPECT_EQ(kept.rays_cast(), pixels.size());
+    std::shuffle(pixels.begin(), pixels.end(), random);
+    kept.Sample(pixels, &again);
+    EXPECT_EQ(kept.rays_cast(), std::size_t{80 * 60}) << "nothing cast twice";
+    // Against the rays themselves, cast here (the element hidden).
+    const Rigid3 world_from_cam = view.cam_from_world.Inverse();
+    std::vector<Ray3> rays;
+    for (const auto& px : pixels) rays.push_back(PixelRay(camera, world_from_cam, raycaster, px));
+    RayQuery query;
+    query.hidden_parts = {part};
+    const std::vector<RayHit> hits = raycaster.Cast(rays, query);
+    int on_context = 0;
+    for (std::size_t i = 0; i < pixels.size(); ++i) {
+      ASSERT_EQ(again[i].part, hits[i].part) << pixels[i].transpose();
+      if (!hits[i].hit()) continue;
+      ++on_context;
+      const Eigen::Vector3d point = rays[i].origin + static_cast<double>(hits[i].distance) * rays[i].direction.normalized();
+      EXPECT_NEAR(again[i].depth, (view.cam_from_world * point).z(), 1e-3);
+      EXPECT_NEAR(std::abs(again[i].normal.dot(hits[i].normal_in_world)), 1.0, 1e-6);
+      EXPECT_LE(again[i].normal.dot(rays[i].direction.cast<float>()), 0.0f) << "turned to face the camera";
+    }
+    EXPECT_GT(on_context, 100);
+    // The filter at placements of a pose search, with and without the kept samples.
+    const std::size_t before = kept.rays_cast();
+    std::size_t lines = 0;
+    for (int k = 0; k < 6; ++k) {
+      const Rigid3 moved = Rigid3::Translation({0.3 * k, -0.2 * k, 0.1 * k}) *
+                           Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), 0.002 * k);
+      const auto projected =
+          ProjectEdgelets(model.static_edgelets, moved * p.world_from_part, camera, view.cam_from_world, filter);
+      const auto fresh = FilterEdgeletsAtPose(raycaster, camera, view.cam_from_world, part, moved, projected, 4, filter);
+      const auto with_kept =
+          FilterEdgeletsAtPose(raycaster, camera, view.cam_from_world, part, moved, projected, 4, filter, &kept);
+      ASSERT_EQ(fresh, with_kept) << "placement " << k << " in " << view.id;
+      if (k == 0) EXPECT_EQ(FilterEdgelets(raycaster, camera, view.cam_from_world, part, projected, 4, filter, &kept), fresh);
+      for (EdgeletStatus s : fresh) lines += s != EdgeletStatus::kOutside && s != EdgeletStatus::kHidden;
+    }
+    EXPECT_GT(lines, 200u);
+    EXPECT_LT(kept.rays_cast() - before, lines * 9 / 2) << "nearby placements share most search-line pixels";
+  }
+}
+
 // Two boxes seen from above, the front one covering the back one's left edge.
 struct TwoBoxes {
   static Assembly Make() {

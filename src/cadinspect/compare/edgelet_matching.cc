@@ -5,16 +5,10 @@
 
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/rounding.h"
 
 namespace cadinspect {
 namespace {
-
-// A context sample along a search line.
-struct ContextSample {
-  int part = -1;
-  float depth = 0;  // camera z, 0 when nothing is hit
-  Eigen::Vector3f normal = Eigen::Vector3f::Zero();
-};
 
 bool IsContextEdge(const ContextSample& a, const ContextSample& b, double cos_crease, double depth_jump_rel) {
   if (a.part != b.part) return true;
@@ -53,11 +47,16 @@ std::vector<EdgeletStatus> Visibility(const Raycaster& raycaster, const Camera& 
   return status;
 }
 
+void CheckSampler(const ContextSampler* context, int element, const Rigid3& cam_from_world) {
+  CADINSPECT_CHECK(!context || (context->element() == element &&
+                                (context->cam_from_world().matrix() - cam_from_world.matrix()).cwiseAbs().maxCoeff() < 1e-9))
+      << "a context sampler of the element filtered, in this view";
+}
+
 // Marks the considered edgelets whose search line crosses an edge of the context.
-std::vector<EdgeletStatus> MarkParasitic(const Raycaster& raycaster, const Camera& camera, const Rigid3& cam_from_world,
-                                         int element, const std::vector<ProjectedEdgelet>& edgelets,
-                                         double search_half_length_px, const FilterOptions& options,
-                                         std::vector<EdgeletStatus> status);
+std::vector<EdgeletStatus> MarkParasitic(const ContextSampler& context, const Camera& camera,
+                                         const std::vector<ProjectedEdgelet>& edgelets, double search_half_length_px,
+                                         const FilterOptions& options, std::vector<EdgeletStatus> status);
 
 }  // namespace
 
@@ -155,7 +154,7 @@ void SearchLinePixels(const ProjectedEdgelet& edgelet, double half_length_px, in
   const int n = static_cast<int>(std::floor(half_length_px));
   for (int k = -n; k <= n; ++k) {
     const Eigen::Vector2d q = edgelet.pixel + k * edgelet.normal;
-    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+    const int x = static_cast<int>(RoundHalfAway(q.x())), y = static_cast<int>(RoundHalfAway(q.y()));
     if (x < 0 || y < 0 || x >= width || y >= height) continue;
     if (!pixels->empty() && pixels->back() == Eigen::Vector2i(x, y)) continue;
     pixels->emplace_back(x, y);
@@ -165,18 +164,24 @@ void SearchLinePixels(const ProjectedEdgelet& edgelet, double half_length_px, in
 std::vector<EdgeletStatus> FilterEdgelets(const Raycaster& raycaster, const Camera& camera,
                                           const Rigid3& cam_from_world, int element,
                                           const std::vector<ProjectedEdgelet>& edgelets,
-                                          double search_half_length_px, const FilterOptions& options) {
+                                          double search_half_length_px, const FilterOptions& options,
+                                          const ContextSampler* context) {
   options.Check();
-  return MarkParasitic(raycaster, camera, cam_from_world, element, edgelets, search_half_length_px, options,
-                       Visibility(raycaster, camera, cam_from_world, edgelets, options));
+  CheckSampler(context, element, cam_from_world);
+  std::vector<EdgeletStatus> status = Visibility(raycaster, camera, cam_from_world, edgelets, options);
+  if (context) return MarkParasitic(*context, camera, edgelets, search_half_length_px, options, std::move(status));
+  const ContextSampler once(raycaster, camera, cam_from_world, element, /*keep=*/false);
+  return MarkParasitic(once, camera, edgelets, search_half_length_px, options, std::move(status));
 }
 
 std::vector<EdgeletStatus> FilterEdgeletsAtPose(const Raycaster& raycaster, const Camera& camera,
                                                 const Rigid3& cam_from_world, int element,
                                                 const Rigid3& moved_from_nominal,
                                                 const std::vector<ProjectedEdgelet>& edgelets,
-                                                double search_half_length_px, const FilterOptions& options) {
+                                                double search_half_length_px, const FilterOptions& options,
+                                                const ContextSampler* context) {
   options.Check();
+  CheckSampler(context, element, cam_from_world);
   // Visibility: the context through rays that pass through the element, the element's
   // own surface through the same rays mapped back to its nominal placement.
   std::vector<EdgeletStatus> status(edgelets.size(), EdgeletStatus::kOutside);
@@ -204,47 +209,34 @@ std::vector<EdgeletStatus> FilterEdgeletsAtPose(const Raycaster& raycaster, cons
                         (own_hits[k].hit() && own_hits[k].distance < limits[k]);
     status[index[k]] = hidden ? EdgeletStatus::kHidden : EdgeletStatus::kConsidered;
   }
-  return MarkParasitic(raycaster, camera, cam_from_world, element, edgelets, search_half_length_px, options,
-                       std::move(status));
+  if (context) return MarkParasitic(*context, camera, edgelets, search_half_length_px, options, std::move(status));
+  const ContextSampler once(raycaster, camera, cam_from_world, element, /*keep=*/false);
+  return MarkParasitic(once, camera, edgelets, search_half_length_px, options, std::move(status));
 }
 
 namespace {
 
-std::vector<EdgeletStatus> MarkParasitic(const Raycaster& raycaster, const Camera& camera, const Rigid3& cam_from_world,
-                                         int element, const std::vector<ProjectedEdgelet>& edgelets,
-                                         double search_half_length_px, const FilterOptions& options,
-                                         std::vector<EdgeletStatus> status) {
-  // Rays through every search-line pixel of the considered edgelets, element hidden.
-  const Rigid3 world_from_cam = cam_from_world.Inverse();
-  std::vector<Ray3> rays;
+std::vector<EdgeletStatus> MarkParasitic(const ContextSampler& context, const Camera& camera,
+                                         const std::vector<ProjectedEdgelet>& edgelets, double search_half_length_px,
+                                         const FilterOptions& options, std::vector<EdgeletStatus> status) {
+  if (search_half_length_px < 1) return status;  // a line of one pixel crosses no edge
+  // The context (the element hidden) at every search-line pixel of the considered edgelets.
+  std::vector<Eigen::Vector2i> pixels, line_pixels;
   std::vector<std::size_t> line_start, line_edgelet;
-  std::vector<Eigen::Vector2i> pixels;
   for (std::size_t i = 0; i < edgelets.size(); ++i) {
     if (status[i] != EdgeletStatus::kConsidered) continue;
-    SearchLinePixels(edgelets[i], search_half_length_px, camera.width(), camera.height(), &pixels);
-    line_start.push_back(rays.size());
+    SearchLinePixels(edgelets[i], search_half_length_px, camera.width(), camera.height(), &line_pixels);
+    line_start.push_back(pixels.size());
     line_edgelet.push_back(i);
-    for (const auto& px : pixels) rays.push_back(PixelRay(camera, world_from_cam, raycaster, px));
+    pixels.insert(pixels.end(), line_pixels.begin(), line_pixels.end());
   }
-  line_start.push_back(rays.size());
-  RayQuery query;
-  query.hidden_parts = {element};
-  const std::vector<RayHit> hits = raycaster.Cast(rays, query);
+  line_start.push_back(pixels.size());
+  std::vector<ContextSample> all;
+  context.Sample(pixels, &all);
   std::vector<ContextSample> samples;
   for (std::size_t l = 0; l + 1 < line_start.size(); ++l) {
-    samples.clear();
-    for (std::size_t r = line_start[l]; r < line_start[l + 1]; ++r) {
-      ContextSample s;
-      if (hits[r].hit()) {
-        s.part = hits[r].part;
-        const Eigen::Vector3d point = rays[r].origin + static_cast<double>(hits[r].distance) * rays[r].direction.normalized();
-        s.depth = static_cast<float>((cam_from_world * point).z());
-        Eigen::Vector3f n = hits[r].normal_in_world;
-        if (n.dot(rays[r].direction.cast<float>()) > 0) n = -n;  // face the camera
-        s.normal = n;
-      }
-      samples.push_back(s);
-    }
+    samples.assign(all.begin() + static_cast<std::ptrdiff_t>(line_start[l]),
+                   all.begin() + static_cast<std::ptrdiff_t>(line_start[l + 1]));
     if (CrossesContextEdge(samples, options)) status[line_edgelet[l]] = EdgeletStatus::kParasitic;
   }
   return status;
@@ -293,7 +285,7 @@ EdgeMatch MatchAlongNormal(const ImageEdges& edges, const ProjectedEdgelet& edge
   for (int step = 0; step <= 2 * n; ++step) {
     const int k = (step % 2 == 1) ? (step + 1) / 2 : -(step / 2);
     const Eigen::Vector2d q = edgelet.pixel + k * edgelet.normal;
-    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+    const int x = static_cast<int>(RoundHalfAway(q.x())), y = static_cast<int>(RoundHalfAway(q.y()));
     if (x < 0 || y < 0 || x >= width || y >= height || !edges.IsEdge(x, y)) continue;
     const double gx = edges.gx.at<float>(y, x), gy = edges.gy.at<float>(y, x);
     const double g = std::hypot(gx, gy);

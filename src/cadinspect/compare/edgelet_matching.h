@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "cadinspect/camera/camera.h"
+#include "cadinspect/compare/context_sampler.h"
 #include "cadinspect/compare/image_edges.h"
 #include "cadinspect/geometry/edgelets.h"
 #include "cadinspect/render/raycaster.h"
@@ -74,21 +75,25 @@ std::vector<ProjectedEdgelet> ProjectEdgelets(const std::vector<Edgelet>& edgele
 
 // Visibility and parasitic filtering with sparse rays. element: the part index of the
 // edgelets' part. search_half_length_px: the matching's.
+// `context`: the element's context in this view, whose samples are kept (null: cast).
 std::vector<EdgeletStatus> FilterEdgelets(const Raycaster& raycaster, const Camera& camera,
                                           const Rigid3& cam_from_world, int element,
                                           const std::vector<ProjectedEdgelet>& edgelets,
-                                          double search_half_length_px, const FilterOptions& options);
+                                          double search_half_length_px, const FilterOptions& options,
+                                          const ContextSampler* context = nullptr);
 
 // The same for the element placed elsewhere than in the raycaster's assembly (a pose
 // search): `moved_from_nominal` maps the element's nominal placement to the tested one
 // (world frame; identity gives FilterEdgelets' answer). The element's own surface hides
 // an edgelet through rays mapped back to its nominal placement; the context through
-// rays that pass through the element.
+// rays that pass through the element. `context`: the element's context in this view
+// (its samples kept over many placements), or null to cast the search lines' rays.
 std::vector<EdgeletStatus> FilterEdgeletsAtPose(const Raycaster& raycaster, const Camera& camera,
                                                 const Rigid3& cam_from_world, int element,
                                                 const Rigid3& moved_from_nominal,
                                                 const std::vector<ProjectedEdgelet>& edgelets,
-                                                double search_half_length_px, const FilterOptions& options);
+                                                double search_half_length_px, const FilterOptions& options,
+                                                const ContextSampler* context = nullptr);
 
 // The same from dense renders: `full` (the whole assembly, depth) for visibility is
 // replaced by the same sparse visibility rays, and `context` (the assembly without the

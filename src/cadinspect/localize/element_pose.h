@@ -63,6 +63,9 @@ struct ElementPoseView {
   const Camera* camera = nullptr;
   Rigid3 cam_from_world;                   // refined on the context
   const GradientEvidence* evidence = nullptr;
+  // The element's context in this view, its samples kept over the placements tried
+  // (null: the search lines' rays are cast at each placement).
+  const ContextSampler* context = nullptr;
 };
 
 // What the part's edgelets show at one placement, summed over the views.
@@ -112,9 +115,11 @@ PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std
 
 // Support of the element's edgelets at a placement per octant of its bounding box (the
 // part-frame octant of each edgelet's point about the box centre), summed over the
-// views: where on the element its outline is seen and where not.
+// views: where on the element its outline is seen and where not. With `half_axis` 0..2,
+// only the octants on `half_side` of that box axis are counted (the others stay empty;
+// the same counts as the full call's for those octants, for half the rays).
 std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
-                                            const Rigid3& world_from_part);
+                                            const Rigid3& world_from_part, int half_axis = -1, int half_side = 0);
 
 // Millimetres per pixel at a world point in the view that sees it finest (depth / fx;
 // 1 / fx for a telecentric camera): a pixel's worth of motion there.

@@ -146,7 +146,8 @@ ElementView AssemblyInspector::InspectElementAContrario(int part_index, const st
                                                         const GradientEvidence& evidence,
                                                         const std::vector<std::vector<Edgelet>>& part_edgelets,
                                                         const std::vector<HiddenEdgelet>& hidden, const Camera& camera,
-                                                        const Rigid3& cam_from_world) const {
+                                                        const Rigid3& cam_from_world,
+                                                        const ContextSampler& context) const {
   const Part& part = assembly_.parts[static_cast<std::size_t>(part_index)];
   const EvidenceOptions& eo = options_.evidence;
   ElementView view;
@@ -154,7 +155,7 @@ ElementView AssemblyInspector::InspectElementAContrario(int part_index, const st
   const auto projected = ProjectEdgelets(part_edgelets[static_cast<std::size_t>(part_index)], part.world_from_part,
                                          camera, cam_from_world, options_.filter);
   const auto status = FilterEdgelets(*raycaster_, camera, cam_from_world, part_index, projected, eo.search_px,
-                                     options_.filter);
+                                     options_.filter, &context);
   std::vector<std::uint8_t> use(projected.size()), supported;
   for (std::size_t i = 0; i < projected.size(); ++i) use[i] = status[i] == EdgeletStatus::kConsidered;
   view.support = CountSupport(evidence, projected, use, eo, &supported);
@@ -290,6 +291,11 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
       if (hits[k].hit() && hits[k].part != owner[k] && hits[k].distance < all[k].limit)
         hidden_by[static_cast<std::size_t>(hits[k].part)].push_back(all[k]);
   }
+  std::vector<std::shared_ptr<const ContextSampler>> contexts(assembly_.parts.size());
+  if (!paper)
+    for (int index : elements)
+      contexts[static_cast<std::size_t>(index)] =
+          std::make_shared<const ContextSampler>(*raycaster_, camera, refinement.cam_from_world, index);
   std::vector<ElementView> out(elements.size());
   tbb::parallel_for(std::size_t{0}, elements.size(), [&](std::size_t e) {
     // The edgelets chosen at the believed pose (silhouettes move by far less than their
@@ -298,7 +304,7 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
     out[e] = paper ? InspectElement(index, view_id, edges, expected.get(), part_edgelets[static_cast<std::size_t>(index)],
                                     camera, refinement.cam_from_world)
                    : InspectElementAContrario(index, view_id, *evidence, part_edgelets, hidden_by[static_cast<std::size_t>(index)],
-                                              camera, refinement.cam_from_world);
+                                              camera, refinement.cam_from_world, *contexts[static_cast<std::size_t>(index)]);
   });
   if (view) {
     view->id = view_id;
@@ -311,6 +317,7 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
     state->camera = camera;
     state->cam_from_world = refinement.cam_from_world;
     state->evidence = evidence;
+    state->contexts = std::move(contexts);
   }
   return out;
 }
@@ -405,6 +412,7 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   SupportCount support, absence;
   double chance = 0, absence_chance = 0;
   std::vector<ElementPoseView> pose_views;
+  std::vector<std::unique_ptr<ContextSampler>> contexts;
   element->inspectable_views = 0;
   for (std::size_t v = 0; v < element->views.size(); ++v) {
     const ElementView& view = element->views[v];
@@ -419,7 +427,16 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
     support.supported += view.support.supported;
     chance += view.support.chance * view.support.tested;
     const ViewState& state = states[v];
-    pose_views.push_back({&state.camera, state.cam_from_world, state.evidence.get()});
+    // The element's context in this view, kept from the view's inspection (or cast here
+    // once for all the placements tried below).
+    const ContextSampler* context = static_cast<std::size_t>(element->part) < state.contexts.size()
+                                        ? state.contexts[static_cast<std::size_t>(element->part)].get()
+                                        : nullptr;
+    if (!context) {
+      contexts.push_back(std::make_unique<ContextSampler>(*raycaster_, state.camera, state.cam_from_world, element->part));
+      context = contexts.back().get();
+    }
+    pose_views.push_back({&state.camera, state.cam_from_world, state.evidence.get(), context});
   }
   support.chance = support.tested > 0 ? chance / support.tested : 1.0;
   absence.chance = absence.tested > 0 ? absence_chance / absence.tested : 1.0;

@@ -160,6 +160,9 @@ struct ViewState {
   Camera camera;
   Rigid3 cam_from_world;  // refined
   std::shared_ptr<const GradientEvidence> evidence;  // a contrario only
+  // Per part index (null for the parts not inspected), a contrario only: what the
+  // element's context shows at the pixels cast so far, kept for the element's pose fits.
+  std::vector<std::shared_ptr<const ContextSampler>> contexts;
 };
 
 // An edgelet of one part hidden by another, with its visibility ray and limit.
@@ -220,7 +223,7 @@ class AssemblyInspector {
   ElementView InspectElementAContrario(int part, const std::string& view_id, const GradientEvidence& evidence,
                                        const std::vector<std::vector<Edgelet>>& part_edgelets,
                                        const std::vector<HiddenEdgelet>& hidden, const Camera& camera,
-                                       const Rigid3& cam_from_world) const;
+                                       const Rigid3& cam_from_world, const ContextSampler& context) const;
   void DecideAContrario(ElementResult* element, const std::vector<ViewState>& states) const;
 
   Assembly assembly_;
