@@ -13,6 +13,7 @@
 
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/rounding.h"
 
 namespace cadinspect {
 
@@ -185,7 +186,7 @@ double SupportOffset(const GradientEvidence& evidence, const Eigen::Vector2d& pi
   for (int step = 0; step <= 2 * n; ++step) {
     const int k = (step % 2 == 1) ? (step + 1) / 2 : -(step / 2);
     const Eigen::Vector2d q = pixel + k * normal;
-    const int x = static_cast<int>(std::lround(q.x())), y = static_cast<int>(std::lround(q.y()));
+    const int x = static_cast<int>(RoundHalfAway(q.x())), y = static_cast<int>(RoundHalfAway(q.y()));
     if (x < 0 || y < 0 || x >= width || y >= height || !evidence.IsEdge(x, y)) continue;
     const double gx = evidence.gx.at<float>(y, x), gy = evidence.gy.at<float>(y, x);
     const double g = evidence.magnitude.at<float>(y, x);
