@@ -5,6 +5,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <functional>
 #include <cmath>
 #include <limits>
 #include <numbers>
@@ -14,6 +15,7 @@
 #include "cadinspect/localize/tukey_system.h"
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/rounding.h"
 #include "cadinspect/util/statistics.h"
 
 namespace cadinspect {
@@ -38,15 +40,17 @@ struct ViewProjection {
   std::vector<EdgeletStatus> status;
 };
 
+// keep: which of the view's edgelets to project (all when empty).
 ViewProjection ProjectAt(const ElementPoseContext& context, const ElementPoseView& view, const Rigid3& world_from_part,
-                         double parasitic_search_px) {
+                         double parasitic_search_px, const std::function<bool(const Edgelet&)>& keep = {}) {
   ViewProjection out;
   out.edgelets = SelectViewEdgelets(*context.model, *context.mesh, world_from_part, *view.camera, view.cam_from_world,
                                     context.view_edgelets);
+  if (keep) std::erase_if(out.edgelets, [&](const Edgelet& e) { return !keep(e); });
   out.projected = ProjectEdgelets(out.edgelets, world_from_part, *view.camera, view.cam_from_world, context.filter);
   const Rigid3 moved_from_nominal = world_from_part * context.nominal_world_from_part.Inverse();
   out.status = FilterEdgeletsAtPose(*context.raycaster, *view.camera, view.cam_from_world, context.part,
-                                    moved_from_nominal, out.projected, parasitic_search_px, context.filter);
+                                    moved_from_nominal, out.projected, parasitic_search_px, context.filter, view.context);
   return out;
 }
 
@@ -169,6 +173,7 @@ FitResult Fit(const ElementPoseContext& context, const std::vector<ElementPoseVi
     h.diagonal().array() += 1e-6 * h.trace() / 6.0 + 1e-12;
     const Eigen::Matrix<double, 6, 1> xi = -h.ldlt().solve(g);
     if (!xi.allFinite()) return fit;
+    const Rigid3 before = pose;
     pose = MoveAbout(pose, xi, centre);
     if (options.bound_mm > 0 || options.bound_deg > 0) {
       // Back inside the bounds: the start's centre and rotation, moved by the clamped
@@ -183,7 +188,9 @@ FitResult Fit(const ElementPoseContext& context, const std::vector<ElementPoseVi
       clamped.tail<3>() = turn.angle() * turn.axis();
       pose = MoveAbout(start, clamped, start_centre);
     }
-    if (xi.head<3>().norm() < 1e-3 && xi.tail<3>().norm() < 1e-5) break;
+    // Converged when the placement stops moving (a bounded fit pressed against its bound
+    // keeps asking for the same step, which the bound takes back).
+    if ((pose * centre_in_part - before * centre_in_part).norm() < 1e-3 && pose.RotationAngleTo(before) < 1e-5) break;
   }
   fit.world_from_part = pose;
   fit.ok = true;
@@ -251,13 +258,19 @@ PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std
 }
 
 std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
-                                            const Rigid3& world_from_part) {
+                                            const Rigid3& world_from_part, int half_axis, int half_side) {
+  CADINSPECT_CHECK(half_axis >= -1 && half_axis < 3 && (half_side == 0 || half_side == 1))
+      << "a box half: axis 0..2 (or -1: the whole box), side 0 or 1";
   std::array<SupportCount, 8> cells{};
   std::array<double, 8> chance{};
   const Eigen::Vector3f centre = context.mesh->bounding_box().center().cast<float>();
+  std::function<bool(const Edgelet&)> in_half;
+  if (half_axis >= 0)
+    in_half = [&](const Edgelet& e) { return (e.point[half_axis] > centre[half_axis]) == (half_side == 1); };
   for (const ElementPoseView& view : views) {
-    const ViewProjection p = ProjectAt(context, view, world_from_part, context.evidence.search_px);
+    const ViewProjection p = ProjectAt(context, view, world_from_part, context.evidence.search_px, in_half);
     for (int cell = 0; cell < 8; ++cell) {
+      if (half_axis >= 0 && ((cell >> half_axis) & 1) != half_side) continue;
       std::vector<std::uint8_t> use(p.projected.size(), 0);
       for (std::size_t i = 0; i < use.size(); ++i) {
         if (p.status[i] != EdgeletStatus::kConsidered) continue;
@@ -336,13 +349,13 @@ HalfShift BestHalfShift(const ElementPoseContext& context, const std::vector<Ele
       for (int t = -reach; t <= reach; ++t) {
         const double shift = t / px_per_mm;
         if (std::abs(shift) < min_shift_mm) continue;
-        const int x = static_cast<int>(std::lround(e.pixel.x() + t * e.normal.x()));
-        const int y = static_cast<int>(std::lround(e.pixel.y() + t * e.normal.y()));
+        const int x = static_cast<int>(RoundHalfAway(e.pixel.x() + t * e.normal.x()));
+        const int y = static_cast<int>(RoundHalfAway(e.pixel.y() + t * e.normal.y()));
         if (x < 0 || y < 0 || x >= evidence.width() || y >= evidence.height() || !evidence.IsEdge(x, y)) continue;
         const Eigen::Vector2d g(evidence.gx.at<float>(y, x), evidence.gy.at<float>(y, x));
         const double norm = g.norm();
         if (norm <= 0 || std::abs(g.dot(e.normal)) < cos_tol * norm) continue;
-        ++votes[static_cast<int>(std::lround(shift / bin_mm))];
+        ++votes[static_cast<int>(RoundHalfAway(shift / bin_mm))];
       }
     }
   }
@@ -367,8 +380,8 @@ HalfShift BestHalfShift(const ElementPoseContext& context, const std::vector<Ele
     if (std::any_of(taken.begin(), taken.end(), [&](int b) { return std::abs(b - bin) <= 1; })) continue;
     taken.push_back(bin);
     const double shift = bin * bin_mm;
-    const std::array<SupportCount, 8> cells =
-        SupportByOctant(context, views, world_from_part * Rigid3::Translation(shift * Eigen::Vector3d::Unit(axis)));
+    const std::array<SupportCount, 8> cells = SupportByOctant(
+        context, views, world_from_part * Rigid3::Translation(shift * Eigen::Vector3d::Unit(axis)), axis, side);
     const SupportCount c = SupportOfHalf(cells, axis, side);
     ++out.candidates;
     const double share = ShareBeyondChance(c);
