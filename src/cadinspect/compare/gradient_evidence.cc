@@ -41,14 +41,6 @@ GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOpti
   options.Check();
   CADINSPECT_CHECK(grey.type() == CV_8UC1 && !grey.empty()) << "an 8-bit grey image";
   GradientEvidence out;
-  cv::Mat smooth;
-  if (options.blur_sigma_px > 0)
-    cv::GaussianBlur(grey, smooth, cv::Size(0, 0), options.blur_sigma_px, options.blur_sigma_px, cv::BORDER_REPLICATE);
-  else
-    smooth = grey;
-  cv::Sobel(smooth, out.gx, CV_32F, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
-  cv::Sobel(smooth, out.gy, CV_32F, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE);
-  cv::magnitude(out.gx, out.gy, out.magnitude);
   const int width = grey.cols, height = grey.rows, tile = options.noise_tile_px;
   const int tiles_x = (width + tile - 1) / tile, tiles_y = (height + tile - 1) / tile;
   // Rayleigh: the q-quantile of the magnitude is sigma * sqrt(-2 ln(1 - q)).
@@ -61,14 +53,43 @@ GradientEvidence ComputeGradientEvidence(const cv::Mat& grey, const EvidenceOpti
   // of tens of grey levels) is selected the slow way.
   constexpr int kSquares = 1024;
   cv::Mat squares(height, width, CV_16U);
-  tbb::parallel_for(tbb::blocked_range<int>(0, height, 64), [&](const tbb::blocked_range<int>& range) {
-    for (int y = range.begin(); y != range.end(); ++y) {
-      const float* gx = out.gx.ptr<float>(y);
-      const float* gy = out.gy.ptr<float>(y);
+  out.gx.create(height, width, CV_32F);
+  out.gy.create(height, width, CV_32F);
+  out.magnitude.create(height, width, CV_32F);
+  // Blur, gradient, magnitude and squares in bands of rows, each band from its own rows
+  // and a halo (the blur's radius, then the Sobel's one row) cut from the image with
+  // BORDER_ISOLATED: rows at the image's top and bottom get BORDER_REPLICATE as on the
+  // whole image, and the halo rows, extrapolated wrongly, are dropped. The same numbers
+  // as the whole-image calls (tested), one pass through the cache, and no OpenCV threads
+  // inside (they scaled badly on two cores).
+  // OpenCV's 8-bit Gaussian reaches round(3 sigma) rows; the Sobel one more.
+  const int halo = static_cast<int>(std::ceil(3 * options.blur_sigma_px)) + 2;
+  constexpr int kBand = 64;
+  tbb::parallel_for(tbb::blocked_range<int>(0, (height + kBand - 1) / kBand, 1), [&](const tbb::blocked_range<int>& range) {
+   cv::Mat smooth, gx, gy;
+   for (int band = range.begin(); band != range.end(); ++band) {
+    const int y0 = band * kBand, y1 = std::min(height, y0 + kBand);
+    const int h0 = std::max(0, y0 - halo), h1 = std::min(height, y1 + halo);
+    const cv::Mat rows = grey.rowRange(h0, h1);
+    if (options.blur_sigma_px > 0)
+      cv::GaussianBlur(rows, smooth, cv::Size(0, 0), options.blur_sigma_px, options.blur_sigma_px,
+                       cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+    else
+      smooth = rows;
+    cv::Sobel(smooth, gx, CV_32F, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+    cv::Sobel(smooth, gy, CV_32F, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE | cv::BORDER_ISOLATED);
+    gx.rowRange(y0 - h0, y1 - h0).copyTo(out.gx.rowRange(y0, y1));
+    gy.rowRange(y0 - h0, y1 - h0).copyTo(out.gy.rowRange(y0, y1));
+    cv::Mat magnitude = out.magnitude.rowRange(y0, y1);
+    cv::magnitude(out.gx.rowRange(y0, y1), out.gy.rowRange(y0, y1), magnitude);
+    for (int y = y0; y < y1; ++y) {
+      const float* px = out.gx.ptr<float>(y);
+      const float* py = out.gy.ptr<float>(y);
       std::uint16_t* q = squares.ptr<std::uint16_t>(y);
       for (int x = 0; x < width; ++x)
-        q[x] = static_cast<std::uint16_t>(std::min(gx[x] * gx[x] + gy[x] * gy[x], static_cast<float>(kSquares)));
+        q[x] = static_cast<std::uint16_t>(std::min(px[x] * px[x] + py[x] * py[x], static_cast<float>(kSquares)));
     }
+   }
   });
   cv::Mat tiles(tiles_y, tiles_x, CV_32F);
   tbb::parallel_for(tbb::blocked_range<int>(0, tiles_y * tiles_x, 16), [&](const tbb::blocked_range<int>& range) {

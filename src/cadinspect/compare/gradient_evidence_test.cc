@@ -124,7 +124,7 @@ TEST(GradientEvidenceTest, EqualsTheDirectDefinitionOnTexturedImages) {
   std::mt19937 random(11);
   for (const auto [width, height, tile, sigma, blur] :
        {std::tuple{333, 201, 48, 3.0, 1.0}, std::tuple{640, 480, 17, 3.0, 1.0}, std::tuple{97, 53, 64, 3.0, 1.0},
-        std::tuple{200, 150, 32, 30.0, 0.0}}) {
+        std::tuple{200, 150, 32, 30.0, 0.0}, std::tuple{150, 333, 48, 3.0, 2.6}}) {
     cv::Mat image = NoiseImage(width, height, 110, sigma, random());
     for (int i = 0; i < 12; ++i) {  // bright and dark rectangles, some saturated
       const int x = static_cast<int>(random() % width), y = static_cast<int>(random() % height);
@@ -137,6 +137,13 @@ TEST(GradientEvidenceTest, EqualsTheDirectDefinitionOnTexturedImages) {
     options.blur_sigma_px = blur;
     const GradientEvidence evidence = ComputeGradientEvidence(image, options);
     if (sigma > 10) EXPECT_GT(evidence.median_noise * std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile)), 32.0);
+    // The gradient against OpenCV's whole-image calls (the evidence works in bands).
+    cv::Mat smooth = image, gx, gy;
+    if (blur > 0) cv::GaussianBlur(image, smooth, cv::Size(0, 0), blur, blur, cv::BORDER_REPLICATE);
+    cv::Sobel(smooth, gx, CV_32F, 1, 0, 3, 1, 0, cv::BORDER_REPLICATE);
+    cv::Sobel(smooth, gy, CV_32F, 0, 1, 3, 1, 0, cv::BORDER_REPLICATE);
+    EXPECT_EQ(cv::norm(gx, evidence.gx, cv::NORM_INF), 0.0) << width << "x" << height;
+    EXPECT_EQ(cv::norm(gy, evidence.gy, cv::NORM_INF), 0.0) << width << "x" << height;
     const double rayleigh = std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile));
     const int tiles_x = (width + tile - 1) / tile, tiles_y = (height + tile - 1) / tile;
     cv::Mat tiles(tiles_y, tiles_x, CV_32F);

@@ -208,10 +208,25 @@ double SymmetricDistance(const EdgeletModel& model, const Rigid3& a, const Rigid
     pa.push_back(a * p);
     pb.push_back(b * p);
   }
+  // The nearest point by a sweep along x: `pb` sorted by x, searched outwards from p's x
+  // until the x gap alone exceeds the best distance (the same minimum as a full scan).
+  std::sort(pb.begin(), pb.end(), [](const Eigen::Vector3d& u, const Eigen::Vector3d& v) { return u.x() < v.x(); });
   double sum = 0;
   for (const auto& p : pa) {
     double best = std::numeric_limits<double>::infinity();
-    for (const auto& q : pb) best = std::min(best, (p - q).squaredNorm());
+    const auto start = std::lower_bound(pb.begin(), pb.end(), p.x(),
+                                        [](const Eigen::Vector3d& q, double x) { return q.x() < x; });
+    for (auto q = start; q != pb.end(); ++q) {
+      const double dx = q->x() - p.x();
+      if (dx * dx >= best) break;
+      best = std::min(best, (p - *q).squaredNorm());
+    }
+    for (auto q = start; q != pb.begin();) {
+      --q;
+      const double dx = p.x() - q->x();
+      if (dx * dx >= best) break;
+      best = std::min(best, (p - *q).squaredNorm());
+    }
     sum += std::sqrt(best);
   }
   return sum / static_cast<double>(pa.size());
