@@ -217,13 +217,12 @@ double SupportOffset(const GradientEvidence& evidence, const Eigen::Vector2d& pi
   return std::numeric_limits<double>::quiet_NaN();
 }
 
-SupportCount CountSupport(const GradientEvidence& evidence, const std::vector<ProjectedEdgelet>& edgelets,
-                          const std::vector<std::uint8_t>& use, const EvidenceOptions& options,
-                          std::vector<std::uint8_t>* supported_out) {
+std::vector<EdgeletSupport> SupportOfEdgelets(const GradientEvidence& evidence,
+                                              const std::vector<ProjectedEdgelet>& edgelets,
+                                              const std::vector<std::uint8_t>& use, const EvidenceOptions& options) {
   CADINSPECT_CHECK(use.size() == edgelets.size()) << "one use flag per edgelet";
   const double cos_tolerance = std::cos(options.orientation_tolerance_deg * std::numbers::pi / 180.0);
-  SupportCount count;
-  if (supported_out) supported_out->assign(edgelets.size(), 0);
+  std::vector<EdgeletSupport> each(edgelets.size());
   std::vector<Eigen::Rotation2Dd> turns;
   for (double t : options.chance_turns_deg) turns.emplace_back(t * std::numbers::pi / 180.0);
   auto supported = [&](const Eigen::Vector2d& p, const Eigen::Vector2d& n) {
@@ -232,26 +231,50 @@ SupportCount CountSupport(const GradientEvidence& evidence, const std::vector<Pr
   for (std::size_t i = 0; i < edgelets.size(); ++i) {
     if (!use[i]) continue;
     const ProjectedEdgelet& e = edgelets[i];
-    ++count.tested;
-    if (supported(e.pixel, e.normal)) {
-      ++count.supported;
-      if (supported_out) (*supported_out)[i] = 1;
-    }
-    for (double s : options.chance_shifts_px)
+    EdgeletSupport& s = each[i];
+    s.tested = true;
+    s.supported = supported(e.pixel, e.normal);
+    for (double shift : options.chance_shifts_px)
       for (double sign : {-1.0, 1.0}) {
-        const Eigen::Vector2d p = e.pixel + sign * s * e.normal;
+        const Eigen::Vector2d p = e.pixel + sign * shift * e.normal;
         if (p.x() < 0 || p.y() < 0 || p.x() > evidence.width() - 1 || p.y() > evidence.height() - 1) continue;
-        ++count.chance_tested;
-        count.chance_supported += supported(p, e.normal);
+        ++s.chance_tested;
+        s.chance_supported += supported(p, e.normal);
       }
     for (const auto& turn : turns) {
-      ++count.chance_tested;
-      count.chance_supported += supported(e.pixel, turn * e.normal);
+      ++s.chance_tested;
+      s.chance_supported += supported(e.pixel, turn * e.normal);
     }
+  }
+  return each;
+}
+
+SupportCount PoolSupport(const std::vector<EdgeletSupport>& each, const std::vector<std::uint8_t>& use,
+                         const EvidenceOptions& options) {
+  CADINSPECT_CHECK(use.size() == each.size()) << "one use flag per edgelet";
+  SupportCount count;
+  for (std::size_t i = 0; i < each.size(); ++i) {
+    if (!use[i]) continue;
+    CADINSPECT_CHECK(each[i].tested) << "edgelet " << i << " pooled but not tested";
+    ++count.tested;
+    count.supported += each[i].supported;
+    count.chance_tested += each[i].chance_tested;
+    count.chance_supported += each[i].chance_supported;
   }
   // Laplace's rule keeps a chance level of 0 out of a region where nothing was seen.
   count.chance = std::max(options.min_chance, (count.chance_supported + 1.0) / (count.chance_tested + 2.0));
   return count;
+}
+
+SupportCount CountSupport(const GradientEvidence& evidence, const std::vector<ProjectedEdgelet>& edgelets,
+                          const std::vector<std::uint8_t>& use, const EvidenceOptions& options,
+                          std::vector<std::uint8_t>* supported_out) {
+  const std::vector<EdgeletSupport> each = SupportOfEdgelets(evidence, edgelets, use, options);
+  if (supported_out) {
+    supported_out->assign(edgelets.size(), 0);
+    for (std::size_t i = 0; i < each.size(); ++i) (*supported_out)[i] = each[i].supported;
+  }
+  return PoolSupport(each, use, options);
 }
 
 double ShareBeyondChance(int tested, int supported, double chance) {

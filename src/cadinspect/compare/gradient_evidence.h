@@ -85,6 +85,22 @@ SupportCount CountSupport(const GradientEvidence& evidence, const std::vector<Pr
                           const std::vector<std::uint8_t>& use, const EvidenceOptions& options,
                           std::vector<std::uint8_t>* supported_out = nullptr);
 
+// What one edgelet's tests gave; CountSupport pools these, and so can any grouping of
+// the same edgelets (PoolSupport) without testing them again.
+struct EdgeletSupport {
+  bool tested = false;
+  bool supported = false;
+  int chance_tested = 0;
+  int chance_supported = 0;
+};
+std::vector<EdgeletSupport> SupportOfEdgelets(const GradientEvidence& evidence,
+                                              const std::vector<ProjectedEdgelet>& edgelets,
+                                              const std::vector<std::uint8_t>& use, const EvidenceOptions& options);
+// The edgelets with use[i] pooled as CountSupport pools them (its answer for that `use`
+// when `each` was computed for a superset of it).
+SupportCount PoolSupport(const std::vector<EdgeletSupport>& each, const std::vector<std::uint8_t>& use,
+                         const EvidenceOptions& options);
+
 // Share of the edgelets supported beyond chance, (k/n - p) / (1 - p) clamped to 0..1;
 // 0 when nothing was tested.
 double ShareBeyondChance(int tested, int supported, double chance);

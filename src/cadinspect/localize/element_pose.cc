@@ -253,22 +253,59 @@ void ElementPoseOptions::Check() const {
   if (max_edgelets_per_view < 10) throw InputError("<options>", "element_pose.max_edgelets_per_view", "expected >= 10");
 }
 
+namespace {
+
+// The octant of each considered edgelet pooled from its tests (as SupportByOctant counts
+// them), added to `cells` and to the tested-weighted chance sums.
+void AddOctants(const ViewProjection& p, const std::vector<EdgeletSupport>& each, const Eigen::Vector3f& centre,
+                const EvidenceOptions& evidence, int half_axis, int half_side, std::array<SupportCount, 8>* cells,
+                std::array<double, 8>* chance) {
+  std::vector<int> octant(p.projected.size(), -1);
+  for (std::size_t i = 0; i < octant.size(); ++i) {
+    if (p.status[i] != EdgeletStatus::kConsidered) continue;
+    const Eigen::Vector3f d = p.edgelets[i].point - centre;
+    octant[i] = (d.x() > 0) | (d.y() > 0) << 1 | (d.z() > 0) << 2;
+  }
+  std::vector<std::uint8_t> use(octant.size());
+  for (int cell = 0; cell < 8; ++cell) {
+    if (half_axis >= 0 && ((cell >> half_axis) & 1) != half_side) continue;
+    for (std::size_t i = 0; i < use.size(); ++i) use[i] = octant[i] == cell;
+    const SupportCount count = PoolSupport(each, use, evidence);
+    (*cells)[cell].tested += count.tested;
+    (*cells)[cell].supported += count.supported;
+    (*chance)[cell] += count.chance * count.tested;
+  }
+}
+
+void FinishOctants(const std::array<double, 8>& chance, std::array<SupportCount, 8>* cells) {
+  for (int cell = 0; cell < 8; ++cell)
+    (*cells)[cell].chance = (*cells)[cell].tested > 0 ? chance[cell] / (*cells)[cell].tested : 1.0;
+}
+
+}  // namespace
+
 PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
-                                    const Rigid3& world_from_part) {
+                                    const Rigid3& world_from_part, std::array<SupportCount, 8>* octants) {
   PlacementSupport support;
   double chance_weighted = 0;
+  std::array<double, 8> octant_chance{};
+  if (octants) *octants = {};
+  const Eigen::Vector3f centre = context.mesh->bounding_box().center().cast<float>();
   for (const ElementPoseView& view : views) {
     const ViewProjection p = ProjectAt(context, view, world_from_part, context.evidence.search_px);
     std::vector<std::uint8_t> use(p.projected.size());
     for (std::size_t i = 0; i < use.size(); ++i) use[i] = p.status[i] == EdgeletStatus::kConsidered;
-    const SupportCount count = CountSupport(*view.evidence, p.projected, use, context.evidence);
+    const std::vector<EdgeletSupport> each = SupportOfEdgelets(*view.evidence, p.projected, use, context.evidence);
+    const SupportCount count = PoolSupport(each, use, context.evidence);
     support.tested += count.tested;
     support.supported += count.supported;
     chance_weighted += count.chance * count.tested;
+    if (octants) AddOctants(p, each, centre, context.evidence, -1, 0, octants, &octant_chance);
   }
   support.chance = support.tested > 0 ? chance_weighted / support.tested : 1.0;
   support.log10_nfa =
       Log10Nfa(support.tested, support.supported, support.chance, Units(context), context.tests);
+  if (octants) FinishOctants(octant_chance, octants);
   return support;
 }
 
@@ -284,21 +321,12 @@ std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, c
     in_half = [&](const Edgelet& e) { return (e.point[half_axis] > centre[half_axis]) == (half_side == 1); };
   for (const ElementPoseView& view : views) {
     const ViewProjection p = ProjectAt(context, view, world_from_part, context.evidence.search_px, in_half);
-    for (int cell = 0; cell < 8; ++cell) {
-      if (half_axis >= 0 && ((cell >> half_axis) & 1) != half_side) continue;
-      std::vector<std::uint8_t> use(p.projected.size(), 0);
-      for (std::size_t i = 0; i < use.size(); ++i) {
-        if (p.status[i] != EdgeletStatus::kConsidered) continue;
-        const Eigen::Vector3f d = p.edgelets[i].point - centre;
-        use[i] = ((d.x() > 0) | (d.y() > 0) << 1 | (d.z() > 0) << 2) == cell;
-      }
-      const SupportCount count = CountSupport(*view.evidence, p.projected, use, context.evidence);
-      cells[cell].tested += count.tested;
-      cells[cell].supported += count.supported;
-      chance[cell] += count.chance * count.tested;
-    }
+    std::vector<std::uint8_t> use(p.projected.size());
+    for (std::size_t i = 0; i < use.size(); ++i) use[i] = p.status[i] == EdgeletStatus::kConsidered;
+    const std::vector<EdgeletSupport> each = SupportOfEdgelets(*view.evidence, p.projected, use, context.evidence);
+    AddOctants(p, each, centre, context.evidence, half_axis, half_side, &cells, &chance);
   }
-  for (int cell = 0; cell < 8; ++cell) cells[cell].chance = cells[cell].tested > 0 ? chance[cell] / cells[cell].tested : 1.0;
+  FinishOctants(chance, &cells);
   return cells;
 }
 
@@ -510,6 +538,7 @@ ElementPoseResult MeasureElementPose(const ElementPoseContext& context, const st
   result.starts = static_cast<int>(starts.size());
   std::vector<FitResult> fits(starts.size());
   std::vector<PlacementSupport> scores(starts.size());
+  std::vector<std::array<SupportCount, 8>> octants(starts.size());
   tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) {
     fits[s] = Fit(context, views, starts[s], options);
     if (!fits[s].ok) return;
@@ -518,7 +547,7 @@ ElementPoseResult MeasureElementPose(const ElementPoseContext& context, const st
       fits[s].ok = false;
       return;
     }
-    scores[s] = SupportAtPlacement(context, views, fits[s].world_from_part);
+    scores[s] = SupportAtPlacement(context, views, fits[s].world_from_part, &octants[s]);
   });
   // The fit with the fewest false alarms; in order, so that ties keep the earlier start.
   int best = -1;
@@ -535,6 +564,7 @@ ElementPoseResult MeasureElementPose(const ElementPoseContext& context, const st
   result.measured = true;
   result.best_start = best;
   result.best = scores[static_cast<std::size_t>(best)];
+  result.best_octants = octants[static_cast<std::size_t>(best)];
   result.world_from_part = fit.world_from_part;
   result.median_residual_px = fit.median_px;
   result.offset_mm = (fit.world_from_part * centre_in_part - nominal_centre).norm();

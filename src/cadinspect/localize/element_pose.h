@@ -86,6 +86,7 @@ struct ElementPoseResult {
   double sigma_deg = 0;                // one-sigma rotation uncertainty
   PlacementSupport nominal;            // support at the nominal placement (same scorer)
   PlacementSupport best;               // at the measured placement
+  std::array<SupportCount, 8> best_octants{};  // there, per octant (SupportByOctant's counts; when measured)
   int starts = 0;                      // starts tried
   int best_start = -1;                 // which one won (0: nominal)
   double median_residual_px = 0;       // at the measured placement
@@ -110,8 +111,9 @@ ElementPoseResult MeasureElementPose(const ElementPoseContext& context, const st
 
 // Support of the element's edgelets at a placement, over the views (the scorer of the
 // search; visibility and parasitic filtering at that placement).
+// octants (optional): SupportByOctant's counts at the same placement, from the same tests.
 PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
-                                    const Rigid3& world_from_part);
+                                    const Rigid3& world_from_part, std::array<SupportCount, 8>* octants = nullptr);
 
 // Support of the element's edgelets at a placement per octant of its bounding box (the
 // part-frame octant of each edgelet's point about the box centre), summed over the

@@ -517,10 +517,12 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   const double log10_placements = 3 * std::log10(cells_t) + 3 * std::log10(cells_r);
   PlacementSupport judged = pose.nominal;
   Rigid3 judged_world_from_part = part.world_from_part;
+  bool judged_fitted = false;  // the judged placement is the local fit's
   if (pose.measured && pose.best.log10_nfa + log10_placements < judged.log10_nfa) {
     judged = pose.best;
     judged.log10_nfa += log10_placements;
     judged_world_from_part = pose.world_from_part;
+    judged_fitted = true;
   }
   element->support_share = share(judged);
   const bool significant = judged.log10_nfa < options_.log10_nfa;
@@ -627,7 +629,9 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   }
   if (significant && element->support_share >= options_.min_support_share && options_.shape_test &&
       options_.element_pose.enabled) {
-    const std::array<SupportCount, 8> octants = SupportByOctant(context, pose_views, judged_world_from_part);
+    // At the fitted placement the fit's own scoring counted the octants already.
+    const std::array<SupportCount, 8> octants =
+        judged_fitted ? pose.best_octants : SupportByOctant(context, pose_views, judged_world_from_part);
     // The shape: one half of the element's box (along one of its axes) whose outline is
     // supported much less than the whole and is found beside on its own, moved along
     // that axis beyond tolerance, while the other half is in place: the part is shorter
