@@ -255,25 +255,18 @@ void ElementPoseOptions::Check() const {
 
 namespace {
 
-// The octant of each considered edgelet pooled from its tests (as SupportByOctant counts
-// them), added to `cells` and to the tested-weighted chance sums.
+// One view's octants (PoolByOctant of its considered edgelets) added to `cells` and to
+// the tested-weighted chance sums.
 void AddOctants(const ViewProjection& p, const std::vector<EdgeletSupport>& each, const Eigen::Vector3f& centre,
                 const EvidenceOptions& evidence, int half_axis, int half_side, std::array<SupportCount, 8>* cells,
                 std::array<double, 8>* chance) {
-  std::vector<int> octant(p.projected.size(), -1);
-  for (std::size_t i = 0; i < octant.size(); ++i) {
-    if (p.status[i] != EdgeletStatus::kConsidered) continue;
-    const Eigen::Vector3f d = p.edgelets[i].point - centre;
-    octant[i] = (d.x() > 0) | (d.y() > 0) << 1 | (d.z() > 0) << 2;
-  }
-  std::vector<std::uint8_t> use(octant.size());
+  std::vector<std::uint8_t> use(p.projected.size());
+  for (std::size_t i = 0; i < use.size(); ++i) use[i] = p.status[i] == EdgeletStatus::kConsidered;
+  const std::array<SupportCount, 8> view = PoolByOctant(p.edgelets, use, each, centre, evidence, half_axis, half_side);
   for (int cell = 0; cell < 8; ++cell) {
-    if (half_axis >= 0 && ((cell >> half_axis) & 1) != half_side) continue;
-    for (std::size_t i = 0; i < use.size(); ++i) use[i] = octant[i] == cell;
-    const SupportCount count = PoolSupport(each, use, evidence);
-    (*cells)[cell].tested += count.tested;
-    (*cells)[cell].supported += count.supported;
-    (*chance)[cell] += count.chance * count.tested;
+    (*cells)[cell].tested += view[cell].tested;
+    (*cells)[cell].supported += view[cell].supported;
+    (*chance)[cell] += view[cell].chance * view[cell].tested;
   }
 }
 
@@ -327,6 +320,26 @@ std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, c
     AddOctants(p, each, centre, context.evidence, half_axis, half_side, &cells, &chance);
   }
   FinishOctants(chance, &cells);
+  return cells;
+}
+
+std::array<SupportCount, 8> PoolByOctant(const std::vector<Edgelet>& edgelets, const std::vector<std::uint8_t>& use,
+                                         const std::vector<EdgeletSupport>& each, const Eigen::Vector3f& centre_in_part,
+                                         const EvidenceOptions& options, int half_axis, int half_side) {
+  CADINSPECT_CHECK(edgelets.size() == use.size() && use.size() == each.size()) << "one use flag and result per edgelet";
+  std::vector<int> octant(edgelets.size(), -1);
+  for (std::size_t i = 0; i < octant.size(); ++i) {
+    if (!use[i]) continue;
+    const Eigen::Vector3f d = edgelets[i].point - centre_in_part;
+    octant[i] = (d.x() > 0) | (d.y() > 0) << 1 | (d.z() > 0) << 2;
+  }
+  std::array<SupportCount, 8> cells{};
+  std::vector<std::uint8_t> in_cell(octant.size());
+  for (int cell = 0; cell < 8; ++cell) {
+    if (half_axis >= 0 && ((cell >> half_axis) & 1) != half_side) continue;
+    for (std::size_t i = 0; i < in_cell.size(); ++i) in_cell[i] = octant[i] == cell;
+    cells[cell] = PoolSupport(each, in_cell, options);
+  }
   return cells;
 }
 

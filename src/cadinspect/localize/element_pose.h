@@ -123,6 +123,14 @@ PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std
 std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
                                             const Rigid3& world_from_part, int half_axis = -1, int half_side = 0);
 
+// Per-edgelet support pooled per octant of the element's box (the part-frame octant of
+// each edgelet's point about `centre_in_part`: x above (1), y above (2), z above (4)),
+// for the edgelets with use[i]; only the octants on `half_side` of `half_axis` when it
+// is 0..2. Each octant's chance level is its own pooled one (PoolSupport).
+std::array<SupportCount, 8> PoolByOctant(const std::vector<Edgelet>& edgelets, const std::vector<std::uint8_t>& use,
+                                         const std::vector<EdgeletSupport>& each, const Eigen::Vector3f& centre_in_part,
+                                         const EvidenceOptions& options, int half_axis = -1, int half_side = 0);
+
 // Millimetres per pixel at a world point in the view that sees it finest (depth / fx;
 // 1 / fx for a telecentric camera): a pixel's worth of motion there.
 double FinestMmPerPixel(const std::vector<ElementPoseView>& views, const Eigen::Vector3d& point_in_world);

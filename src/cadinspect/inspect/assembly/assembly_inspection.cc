@@ -158,7 +158,12 @@ ElementView AssemblyInspector::InspectElementAContrario(int part_index, const st
                                      options_.filter, &context);
   std::vector<std::uint8_t> use(projected.size()), supported;
   for (std::size_t i = 0; i < projected.size(); ++i) use[i] = status[i] == EdgeletStatus::kConsidered;
-  view.support = CountSupport(evidence, projected, use, eo, &supported);
+  const std::vector<EdgeletSupport> each = SupportOfEdgelets(evidence, projected, use, eo);
+  view.support = PoolSupport(each, use, eo);
+  supported.resize(each.size());
+  for (std::size_t i = 0; i < each.size(); ++i) supported[i] = each[i].supported;
+  view.octants = PoolByOctant(part_edgelets[static_cast<std::size_t>(part_index)], use, each,
+                              part.mesh->bounding_box().center().cast<float>(), eo);
   for (std::size_t i = 0; i < projected.size(); ++i) {
     if (!projected[i].in_image) continue;
     ++view.edgelets;
@@ -630,8 +635,23 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   if (significant && element->support_share >= options_.min_support_share && options_.shape_test &&
       options_.element_pose.enabled) {
     // At the fitted placement the fit's own scoring counted the octants already.
-    const std::array<SupportCount, 8> octants =
-        judged_fitted ? pose.best_octants : SupportByOctant(context, pose_views, judged_world_from_part);
+    // The octants from the tests that gave the judged support: the local fit's scoring at
+    // its placement, the views' own at the nominal one.
+    std::array<SupportCount, 8> octants = pose.best_octants;
+    if (!judged_fitted) {
+      octants = {};
+      std::array<double, 8> chance{};
+      for (const ElementView& view : element->views) {
+        if (view.decision == Decision::kUninspectable) continue;
+        for (int cell = 0; cell < 8; ++cell) {
+          octants[cell].tested += view.octants[cell].tested;
+          octants[cell].supported += view.octants[cell].supported;
+          chance[cell] += view.octants[cell].chance * view.octants[cell].tested;
+        }
+      }
+      for (int cell = 0; cell < 8; ++cell)
+        octants[cell].chance = octants[cell].tested > 0 ? chance[cell] / octants[cell].tested : 1.0;
+    }
     // The shape: one half of the element's box (along one of its axes) whose outline is
     // supported much less than the whole and is found beside on its own, moved along
     // that axis beyond tolerance, while the other half is in place: the part is shorter

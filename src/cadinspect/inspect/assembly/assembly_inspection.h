@@ -24,6 +24,7 @@
 // reason: ok, nok (missing, misplaced, wrong_shape) or uninspectable with a sentence.
 #pragma once
 
+#include <array>
 #include <opencv2/core.hpp>
 
 #include <functional>
@@ -112,6 +113,7 @@ struct ElementView {
   double similarity = 0;
   // The a contrario rule's evidence at the nominal placement (0 under the paper's rule).
   SupportCount support;             // element edgelets: tested, supported, chance level
+  std::array<SupportCount, 8> octants{};  // the same tests per octant of the element's box (the shape test)
   double log10_nfa = 0;             // of that support, with this view alone
   SupportCount absence;             // context edgelets the element hides, seen nevertheless
   double absence_log10_nfa = 0;
