@@ -120,13 +120,26 @@ TEST(MatchingTest, FindsTheStepEdgeAtSubPixelAccuracyAndChecksOrientation) {
   EXPECT_FALSE(MatchAlongNormal(edges, e, options).found);
 }
 
+// The sample assembly seen from `count` orbit views, 640 x 480.
+struct OrbitScene {
+  explicit OrbitScene(int count) : views(MakeOrbitViews(assembly, camera, Orbit(count))) {}
+  static OrbitOptions Orbit(int count) {
+    OrbitOptions orbit;
+    orbit.count = count;
+    return orbit;
+  }
+  Assembly assembly = MakeSampleAssembly({});
+  Raycaster raycaster{assembly};
+  Camera camera = Camera::Pinhole(640, 480, 900, 900, 319.5, 239.5);
+  ViewSet views;
+};
+
 TEST(FilterTest, SparseRaysGiveTheSameAnswerAsDenseContextImages) {
-  const Assembly assembly = MakeSampleAssembly({});
-  const Raycaster raycaster(assembly);
-  const Camera camera = Camera::Pinhole(640, 480, 900, 900, 319.5, 239.5);
-  OrbitOptions orbit;
-  orbit.count = 3;
-  const ViewSet views = MakeOrbitViews(assembly, camera, orbit);
+  const OrbitScene scene(3);
+  const Assembly& assembly = scene.assembly;
+  const Raycaster& raycaster = scene.raycaster;
+  const Camera& camera = scene.camera;
+  const ViewSet& views = scene.views;
   FilterOptions filter;
   const double half_length = 12;
   int parasitic = 0, hidden = 0, considered = 0;
@@ -161,12 +174,11 @@ TEST(FilterTest, SparseRaysGiveTheSameAnswerAsDenseContextImages) {
 // gives the filters the same answer at every placement of a pose search as casting
 // the search lines afresh.
 TEST(ContextSamplerTest, KeptSamplesEqualFreshRaysAndAreCastOnce) {
-  const Assembly assembly = MakeSampleAssembly({});
-  const Raycaster raycaster(assembly);
-  const Camera camera = Camera::Pinhole(640, 480, 900, 900, 319.5, 239.5);
-  OrbitOptions orbit;
-  orbit.count = 2;
-  const ViewSet views = MakeOrbitViews(assembly, camera, orbit);
+  const OrbitScene scene(2);
+  const Assembly& assembly = scene.assembly;
+  const Raycaster& raycaster = scene.raycaster;
+  const Camera& camera = scene.camera;
+  const ViewSet& views = scene.views;
   const int part = assembly.InspectedPartIndices().front();
   const Part& p = assembly.parts[static_cast<std::size_t>(part)];
   const EdgeletModel model = ComputeEdgeletModel(*p.mesh);
