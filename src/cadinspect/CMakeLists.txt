@@ -16,7 +16,7 @@ if(TARGET geometry_test)  # the STEP tests build their fixtures with OpenCASCADE
 endif()
 cadinspect_module(camera DEPS cadinspect_geometry TEST_DEPS opencv_core opencv_imgproc opencv_calib3d)
 cadinspect_module(render DEPS cadinspect_camera embree TBB::tbb opencv_core opencv_imgproc)
-cadinspect_module(io DEPS cadinspect_render opencv_imgcodecs)
+cadinspect_module(io DEPS cadinspect_render opencv_imgcodecs opencv_videoio opencv_imgproc)
 cadinspect_module(sim DEPS cadinspect_io)
 cadinspect_module(compare DEPS cadinspect_render opencv_imgproc TEST_DEPS cadinspect_sim)
 cadinspect_module(plan DEPS cadinspect_compare cadinspect_io GLPK::glpk TBB::tbb TEST_DEPS cadinspect_sim)

@@ -22,10 +22,8 @@ std::optional<PartState> PartStateFromString(const std::string& text) {
   return std::nullopt;
 }
 
-Truth ParseTruth(const JsonNode& root) {
-  root.ExpectFormat(kTruthFormat);
-  Truth truth;
-  const JsonNode parts = root["parts"];
+std::map<std::string, PartTruth> ParseTruthParts(const JsonNode& parts) {
+  std::map<std::string, PartTruth> out;
   if (!parts.IsObject()) parts.Fail("expected an object of parts");
   for (const std::string& name : parts.Keys()) {
     const JsonNode node = parts[name];
@@ -37,8 +35,15 @@ Truth ParseTruth(const JsonNode& root) {
       node["state"].Fail("expected present, missing, misplaced or wrong_part, got \"" + state + "\"");
     part.state = *parsed;
     part.note = node.GetString("note", "");
-    truth.parts[name] = part;
+    out[name] = part;
   }
+  return out;
+}
+
+Truth ParseTruth(const JsonNode& root) {
+  root.ExpectFormat(kTruthFormat);
+  Truth truth;
+  truth.parts = ParseTruthParts(root["parts"]);
   if (const auto poses = root.Find("cam_from_world")) {
     if (!poses->IsObject()) poses->Fail("expected an object of poses by view id");
     for (const std::string& id : poses->Keys()) truth.cam_from_world[id] = ParsePose((*poses)[id]);

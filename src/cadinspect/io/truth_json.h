@@ -34,6 +34,8 @@ struct Truth {
 };
 
 Truth ParseTruth(const JsonNode& root);
+// A truth.json "parts" object (also a sequence truth's).
+std::map<std::string, PartTruth> ParseTruthParts(const JsonNode& parts);
 Truth ReadTruthJson(const std::filesystem::path& path);
 Json TruthToJson(const Truth& truth);
 
