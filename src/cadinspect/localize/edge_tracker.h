@@ -1,0 +1,75 @@
+// CAD-based tracking of a hand-held camera through a sequence (issue 18, paper 000
+// §3.1.2): from the first frame's believed pose, each frame's pose is predicted from the
+// previous two (constant velocity) and refined on the frame's contrast-invariant edges
+// with the moving-edge refinement the inspection uses (localize/edge_pose_refinement:
+// the context's edgelets, all parts robustly when the context is too small, coarse to
+// fine over an edge pyramid). A frame whose refinement fails, or ends with too few
+// inliers or too large a residual, is "lost": its pose is the prediction, the velocity
+// is dropped, and the next frames are refined from the last good pose with a deeper
+// pyramid until one is tracked again.
+#pragma once
+
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "cadinspect/camera/camera.h"
+#include "cadinspect/compare/edgelet_matching.h"
+#include "cadinspect/compare/gradient_evidence.h"
+#include "cadinspect/compare/view_edgelets.h"
+#include "cadinspect/geometry/assembly.h"
+#include "cadinspect/geometry/edgelets.h"
+#include "cadinspect/localize/edge_pose_refinement.h"
+#include "cadinspect/render/raycaster.h"
+
+namespace cadinspect {
+
+struct TrackerOptions {
+  PoseRefinementOptions refine = DefaultRefinement();  // per frame
+  int recovery_pyramid_levels = 4;      // levels while recovering from a lost frame
+  bool constant_velocity = true;        // predict from the previous two poses
+  double min_inlier_share = 0.3;        // inliers / visible edgelets below this: lost
+  double max_median_px = 3.0;           // final median edge distance above this: lost
+  EvidenceOptions evidence;
+  ViewEdgeletOptions view_edgelets;
+  FilterOptions filter;
+
+  static PoseRefinementOptions DefaultRefinement();
+  void Check() const;  // InputError("<options>", field, ...)
+};
+
+enum class TrackState { kTracked, kLost };
+std::string ToString(TrackState state);  // "tracked", "lost"
+
+struct TrackedFrame {
+  int index = 0;
+  Rigid3 cam_from_world;       // refined when tracked; the prediction when lost
+  TrackState state = TrackState::kLost;
+  double quality = 0;          // inlier share of the visible edgelets (0..1)
+  double median_px = 0;        // final median edge distance of the refinement
+  int edgelets = 0;            // visible edgelets used
+  std::string note;            // the refinement's stop reason, and why lost
+};
+
+class EdgeTracker {
+ public:
+  EdgeTracker(const Assembly& assembly, const Camera& camera, const Rigid3& first_cam_from_world,
+              const TrackerOptions& options = {});
+  ~EdgeTracker();
+  // The pose of the next frame (8-bit grey, the camera's size).
+  TrackedFrame Track(const cv::Mat& grey, int index);
+
+ private:
+  const Assembly& assembly_;
+  Camera camera_;
+  TrackerOptions options_;
+  std::unique_ptr<Raycaster> raycaster_;
+  std::vector<std::shared_ptr<const EdgeletModel>> models_;
+  Rigid3 last_, before_last_;  // the last two good poses
+  int good_ = 0;               // good poses so far (0, 1 or 2+)
+  bool lost_ = false;
+};
+
+}  // namespace cadinspect
