@@ -24,6 +24,7 @@ cadinspect_module(localize DEPS cadinspect_compare opencv_features2d opencv_cali
 cadinspect_module(inspect_assembly FOLDER inspect/assembly DEPS cadinspect_localize cadinspect_io TEST_DEPS cadinspect_sim cadinspect_plan cadinspect_eval)
 cadinspect_module(inspect_pores FOLDER inspect/pores DEPS cadinspect_localize cadinspect_plan cadinspect_sim opencv_imgproc TEST_DEPS cadinspect_sim)
 cadinspect_module(locate DEPS cadinspect_localize cadinspect_sim)
+cadinspect_module(inspect_handheld FOLDER inspect/handheld DEPS cadinspect_inspect_assembly cadinspect_localize cadinspect_io TEST_DEPS cadinspect_sim)
 cadinspect_module(inspect_surface FOLDER inspect/surface DEPS cadinspect_io opencv_imgproc opencv_calib3d TEST_DEPS cadinspect_sim)
 cadinspect_module(turntable DEPS cadinspect_inspect_surface cadinspect_sim)
 cadinspect_module(inspect_lens FOLDER inspect/lens DEPS cadinspect_render cadinspect_plan opencv_imgproc)
