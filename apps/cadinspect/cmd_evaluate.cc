@@ -11,8 +11,6 @@
 
 namespace cadinspect::app {
 
-void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o, bool decision_option);
-
 namespace {
 
 void PrintCounts(const char* label, const Confusion& c) {

@@ -7,6 +7,10 @@
 #include <functional>
 #include <string>
 
+namespace cadinspect {
+struct AssemblyInspectionOptions;
+}  // namespace cadinspect
+
 namespace cadinspect::app {
 
 // A command registers its sub-app and returns the action to run when it was chosen.
@@ -23,5 +27,9 @@ Action RegisterPores(CLI::App& app);
 Action RegisterLocate(CLI::App& app);
 Action RegisterTurntable(CLI::App& app);
 Action RegisterLens(CLI::App& app);
+Action RegisterTrack(CLI::App& app);
+
+// The inspection's options (cmd_inspect.cc), shared by the commands that inspect.
+void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o, bool decision_option);
 
 }  // namespace cadinspect::app

@@ -184,4 +184,20 @@ else
   echo "skip locate-mug-scene: $mug not found"
 fi
 
+cube_seq="$shared/data/video-dev/cube_seq"
+if [ -d "$cube_seq" ]; then
+  # The hand-held mode on ViSP's real cube sequence: every frame tracked, both parts ok.
+  check track-cube-seq 0 '100 frames, 0 lost, 20 inspected' -- "$bin" track "$cube_seq" --out "$work/track"
+  check track-poses 0 '"cadinspect.track/1"' -- grep '"format"' "$work/track/poses.json"
+  check track-result-ok 0 '"inspected_frames"' -- grep '"inspected_frames"' "$work/track/result.json"
+  check track-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" track "$cube_seq" --out "$work/track"
+else
+  echo "skip track-cube-seq: $cube_seq not found"
+fi
+mkdir -p "$work/badseq"
+cp "$work/ds/assembly.json" "$work/badseq/" && cp -r "$work/ds/meshes" "$work/badseq/"
+echo '{"format": "cadinspect.sequence/1", "camera": {"model": "pinhole", "width": 64, "height": 48, "fx": 50, "fy": 50, "cx": 32, "cy": 24, "distortion": [0, 0, 0, 0, 0]}, "first_cam_from_world": [1,0,0,0, 0,1,0,0, 0,0,1,300, 0,0,0,1], "frames": ["frames/0.png"]}' > "$work/badseq/sequence.json"
+check track-missing-frame 2 'sequence.json: key .frames\[0\].*not found' -- "$bin" track "$work/badseq" --out "$work/track2"
+check track-not-a-folder 2 'sequence folder' -- "$bin" track "$work/nothing" --out "$work/track3"
+
 finish
