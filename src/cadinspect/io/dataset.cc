@@ -1,7 +1,5 @@
 #include "cadinspect/io/dataset.h"
 
-#include <random>
-
 #include "cadinspect/io/assembly_json.h"
 #include "cadinspect/io/image_io.h"
 #include "cadinspect/util/check.h"
@@ -67,17 +65,7 @@ void WriteDataset(const fs::path& folder, const Assembly& assembly, const ViewSe
                   const std::vector<cv::Mat>& images, const std::optional<Truth>& truth,
                   bool overwrite) {
   CADINSPECT_CHECK_EQ(images.size(), views.views.size());
-  CheckOutputFolder(folder, overwrite);
-  std::error_code ec;
-  const fs::path absolute = fs::absolute(folder).lexically_normal();
-  const fs::path parent = absolute.parent_path();
-  fs::create_directories(parent, ec);
-  std::random_device device;
-  const fs::path staging =
-      parent / ("." + absolute.filename().string() + ".writing" + std::to_string(device()));
-  fs::create_directories(staging, ec);
-  if (ec) throw RuntimeError(staging.string() + ": cannot create folder: " + ec.message());
-  try {
+  WriteFolderAtomically(folder, overwrite, [&](const fs::path& staging) {
     WriteAssemblyFolder(assembly, staging);
     for (std::size_t i = 0; i < views.views.size(); ++i) {
       const View& view = views.views[i];
@@ -89,13 +77,7 @@ void WriteDataset(const fs::path& folder, const Assembly& assembly, const ViewSe
     }
     WriteJsonFile(staging / "views.json", ViewsToJson(views));
     if (truth) WriteJsonFile(staging / "truth.json", TruthToJson(*truth));
-    if (fs::exists(absolute, ec)) fs::remove_all(absolute, ec);
-    fs::rename(staging, absolute, ec);
-    if (ec) throw RuntimeError(absolute.string() + ": cannot move the dataset into place: " + ec.message());
-  } catch (...) {
-    fs::remove_all(staging, ec);
-    throw;
-  }
+  });
 }
 
 }  // namespace cadinspect

@@ -74,4 +74,25 @@ void PrepareOutputFolder(const fs::path& folder, bool overwrite) {
   if (ec) throw RuntimeError(folder.string() + ": cannot create folder: " + ec.message());
 }
 
+void WriteFolderAtomically(const fs::path& folder, bool overwrite, const std::function<void(const fs::path&)>& write) {
+  CheckOutputFolder(folder, overwrite);
+  std::error_code ec;
+  const fs::path absolute = fs::absolute(folder).lexically_normal();
+  const fs::path parent = absolute.parent_path();
+  fs::create_directories(parent, ec);
+  std::random_device device;
+  const fs::path staging = parent / ("." + absolute.filename().string() + ".writing" + std::to_string(device()));
+  fs::create_directories(staging, ec);
+  if (ec) throw RuntimeError(staging.string() + ": cannot create folder: " + ec.message());
+  try {
+    write(staging);
+    if (fs::exists(absolute, ec)) fs::remove_all(absolute, ec);
+    fs::rename(staging, absolute, ec);
+    if (ec) throw RuntimeError(absolute.string() + ": cannot move the folder into place: " + ec.message());
+  } catch (...) {
+    fs::remove_all(staging, ec);
+    throw;
+  }
+}
+
 }  // namespace cadinspect

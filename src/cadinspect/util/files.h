@@ -4,6 +4,7 @@
 #pragma once
 
 #include <filesystem>
+#include <functional>
 #include <string>
 #include <string_view>
 
@@ -29,5 +30,11 @@ void CheckOutputFolder(const std::filesystem::path& folder, bool overwrite);
 // Makes an output folder. If it exists and is not empty, it is an InputError unless
 // overwrite is true: nothing the user gave is overwritten without asking.
 void PrepareOutputFolder(const std::filesystem::path& folder, bool overwrite);
+
+// Writes a whole folder atomically: `write` fills a temporary sibling folder, which then
+// replaces `folder` (refused as CheckOutputFolder refuses, before anything is written).
+// The temporary folder is removed if `write` throws.
+void WriteFolderAtomically(const std::filesystem::path& folder, bool overwrite,
+                           const std::function<void(const std::filesystem::path& staging)>& write);
 
 }  // namespace cadinspect

@@ -5,6 +5,11 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
+#include "cadinspect/sim/sample_models.h"
+#include "cadinspect/sim/sequence_sim.h"
+#include "cadinspect/sim/station.h"
 #include "cadinspect/testing/testing.h"
 #include "cadinspect/util/error.h"
 
@@ -46,6 +51,56 @@ TEST(HandheldTest, BadOptionsNameTheirField) {
   options.inspect_every = 1;
   options.min_quality = 1.5;
   EXPECT_THROW(options.Check(), InputError);
+}
+
+// A simulated hand-held sequence around the sample assembly (640 x 480, tremor and
+// motion blur), with one element missing and one moved 6 mm: the tracked poses stay
+// within 1 px RMS of the exact ones, the defects are found, the conform elements are not
+// nok.
+TEST(HandheldTest, ASimulatedSequenceIsTrackedWithinAPixelAndItsDefectsFound) {
+  SampleAssemblyOptions sample;
+  sample.elements = 5;
+  const Assembly nominal = MakeSampleAssembly(sample);
+  const std::vector<int> elements = nominal.InspectedPartIndices();
+  const std::string missing = nominal.parts[static_cast<std::size_t>(elements[1])].name;
+  const std::string moved = nominal.parts[static_cast<std::size_t>(elements[3])].name;
+  PartDefect gone;
+  gone.part = missing;
+  gone.state = PartState::kMissing;
+  PartDefect shifted;
+  shifted.part = moved;
+  shifted.state = PartState::kMisplaced;
+  shifted.part_from_moved = Rigid3::Translation({6, 0, 0});
+  const TrueScene scene = MakeTrueScene(nominal, {gone, shifted});
+  const Camera camera = Camera::Pinhole(640, 480, 800, 800, 319.5, 239.5);
+  HandheldPathOptions path;
+  path.frames = 300;
+  const SimulatedSequence simulated = SimulateSequence(nominal, scene, camera, path, {});
+  const testing::TempDir dir;
+  // The first believed pose a pixel and a half off, as an operator's alignment leaves it.
+  const Rigid3 believed = PerturbToReprojectionError(nominal, camera, simulated.cam_from_world[0], 1.5, 7);
+  WriteSequenceFolder(dir.path() / "seq", "handheld", nominal, scene, simulated, path.fps, believed, false);
+  SequenceReadOptions read;
+  read.read_truth = true;
+  const Sequence sequence = ReadSequence(dir.path() / "seq", read);
+  const HandheldResult result = TrackAndInspect(sequence, {});
+  ASSERT_EQ(result.frames.size(), static_cast<std::size_t>(path.frames));
+  double worst = 0;
+  int lost = 0;
+  for (const TrackedFrame& frame : result.frames) {
+    lost += frame.state == TrackState::kLost;
+    const double error = ReprojectionErrorPx(nominal, camera, frame.cam_from_world, sequence.truth->cam_from_world.at(frame.index));
+    worst = std::max(worst, error);
+  }
+  EXPECT_EQ(lost, 0);
+  EXPECT_LE(worst, 1.0);
+  for (const ElementResult& element : result.inspection.elements) {
+    const PartState truth = sequence.truth->parts.at(element.name).state;
+    if (truth == PartState::kPresent)
+      EXPECT_NE(element.decision, Decision::kNok) << element.name << ": " << element.reason << " " << element.explanation;
+    else
+      EXPECT_EQ(element.decision, Decision::kNok) << element.name << " is " << ToString(truth) << ": " << element.explanation;
+  }
 }
 
 }  // namespace
