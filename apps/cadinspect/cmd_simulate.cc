@@ -1,8 +1,10 @@
 #include <iostream>
+#include <sstream>
 
 #include "commands.h"
 #include "scene_options.h"
 #include "cadinspect/io/dataset.h"
+#include "cadinspect/sim/sequence_sim.h"
 #include "cadinspect/sim/station.h"
 #include "cadinspect/sim/true_scene.h"
 #include "cadinspect/util/error.h"
@@ -20,6 +22,9 @@ Action RegisterSimulate(CLI::App& app) {
     double tracking_error_px = 1.5;
     double noise = 0.01, blur = 0.6, vignetting = 0.15;
     bool overwrite = false;
+    int sequence = 0;
+    HandheldPathOptions path;
+    std::vector<std::string> occluded;
   };
   auto o = std::make_shared<Options>();
   o->scene.Add(app, false);
@@ -39,6 +44,15 @@ Action RegisterSimulate(CLI::App& app) {
   app.add_option("--blur", o->blur, "optical blur sigma, px")->capture_default_str();
   app.add_option("--vignetting", o->vignetting, "darkening at the corners, 0..1")->capture_default_str();
   app.add_flag("--overwrite", o->overwrite, "replace an existing dataset folder");
+  app.add_option("--sequence", o->sequence,
+                 "write a hand-held sequence folder of this many frames instead of a dataset (the views' first camera)");
+  app.add_option("--arc", o->path.arc_deg, "sequence: azimuth swept, degrees")->capture_default_str();
+  app.add_option("--shake-mm", o->path.shake_mm, "sequence: hand tremor, RMS mm per axis")->capture_default_str();
+  app.add_option("--shake-deg", o->path.shake_deg, "sequence: hand tremor, RMS degrees per axis")->capture_default_str();
+  app.add_option("--exposure", o->path.exposure, "sequence: exposure as a share of the frame interval (motion blur)")
+      ->capture_default_str();
+  app.add_option("--jerk", o->path.jerk_frames, "sequence: a frame taken during a fast jerk (heavy motion blur)");
+  app.add_option("--occlude", o->occluded, "sequence: FIRST:LAST frames with a hand over most of the view");
   return [o]() {
     const Assembly nominal = o->scene.LoadAssembly();
     const ViewSet planned = o->scene.LoadViews(nominal);
@@ -61,6 +75,28 @@ Action RegisterSimulate(CLI::App& app) {
     station.tracking_error_px = o->tracking_error_px;
     if (o->robot && o->robot_tracked) throw InputError("<options>", "--robot/--robot-tracked", "expected at most one");
     station.pose_source = o->robot ? PoseSource::kRobot : o->robot_tracked ? PoseSource::kRobotTracked : PoseSource::kTracking;
+    if (o->sequence > 0) {
+      o->path.frames = o->sequence;
+      o->path.seed = o->seed;
+      for (const std::string& range : o->occluded) {
+        int first = 0, last = 0;
+        char colon = 0;
+        std::istringstream in(range);
+        if (!(in >> first >> colon >> last) || colon != ':' || !in.eof())
+          throw InputError("<options>", "--occlude", "expected FIRST:LAST frame numbers, got \"" + range + "\"");
+        o->path.occluded.push_back({first, last});
+      }
+      const Camera& camera = planned.cameras.begin()->second;
+      const SimulatedSequence sequence = SimulateSequence(nominal, scene, camera, o->path, station.camera);
+      const Rigid3 believed =
+          PerturbToReprojectionError(nominal, camera, sequence.cam_from_world.front(), o->tracking_error_px, o->seed);
+      WriteSequenceFolder(o->out, nominal.name, nominal, scene, sequence, o->path.fps, believed, o->overwrite);
+      std::cout << "wrote " << o->out << ": a hand-held sequence of " << sequence.frames.size() << " frames of "
+                << nominal.name << ", " << defects.size() << " defect(s); the first pose believed "
+                << o->tracking_error_px << " px off\n";
+      for (const auto& d : defects) std::cout << "  " << d.part << ": " << ToString(d.state) << " (" << d.note << ")\n";
+      return 0;
+    }
     const SimulatedViews simulated = SimulateViews(nominal, scene, planned, station);
     WriteDataset(o->out, nominal, simulated.views, simulated.images, simulated.truth, o->overwrite);
     std::cout << "wrote " << o->out << ": " << simulated.views.views.size() << " views of " << nominal.name

@@ -194,6 +194,10 @@ if [ -d "$cube_seq" ]; then
 else
   echo "skip track-cube-seq: $cube_seq not found"
 fi
+check simulate-sequence 0 'hand-held sequence of 12 frames' -- "$bin" simulate --sample 3 --orbit 1 --sequence 12 --defect bolt_1:missing --jerk 6 --out "$work/seq"
+check simulate-sequence-truth 0 '"cadinspect.sequence_truth/1"' -- grep '"format"' "$work/seq/truth.json"
+check track-simulated 0 '12 frames' -- "$bin" track "$work/seq" --out "$work/seqtrack" --inspect-every 3
+check simulate-bad-occlude 2 'occlude.*FIRST:LAST' -- "$bin" simulate --sample 3 --orbit 1 --sequence 12 --occlude 3-5 --out "$work/seq2"
 mkdir -p "$work/badseq"
 cp "$work/ds/assembly.json" "$work/badseq/" && cp -r "$work/ds/meshes" "$work/badseq/"
 echo '{"format": "cadinspect.sequence/1", "camera": {"model": "pinhole", "width": 64, "height": 48, "fx": 50, "fy": 50, "cx": 32, "cy": 24, "distortion": [0, 0, 0, 0, 0]}, "first_cam_from_world": [1,0,0,0, 0,1,0,0, 0,0,1,300, 0,0,0,1], "frames": ["frames/0.png"]}' > "$work/badseq/sequence.json"
