@@ -46,7 +46,8 @@ Action RegisterSimulate(CLI::App& app) {
   app.add_flag("--overwrite", o->overwrite, "replace an existing dataset folder");
   app.add_option("--sequence", o->sequence,
                  "write a hand-held sequence folder of this many frames instead of a dataset (the views' first camera)");
-  app.add_option("--arc", o->path.arc_deg, "sequence: azimuth swept, degrees")->capture_default_str();
+  app.add_option("--speed", o->path.speed_deg_s, "sequence: azimuth swept around the assembly, degrees a second")
+      ->capture_default_str();
   app.add_option("--shake-mm", o->path.shake_mm, "sequence: hand tremor, RMS mm per axis")->capture_default_str();
   app.add_option("--shake-deg", o->path.shake_deg, "sequence: hand tremor, RMS degrees per axis")->capture_default_str();
   app.add_option("--exposure", o->path.exposure, "sequence: exposure as a share of the frame interval (motion blur)")

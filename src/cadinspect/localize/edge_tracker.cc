@@ -47,6 +47,9 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   const Rigid3 predicted =
       options_.constant_velocity && good_ >= 2 && !lost_ ? last_ * before_last_.Inverse() * last_ : last_;
   PoseRefinementOptions refine = options_.refine;
+  // While recovering, the last good pose may be several frames' motion off: a deeper
+  // pyramid reaches farther. (Also for the first two frames, before a velocity is
+  // known, it was tried: worse, 1.5 px instead of 0.7 px at worst on the simulated test.)
   if (lost_) refine.pyramid_levels = std::max(refine.pyramid_levels, options_.recovery_pyramid_levels);
   // The edge pyramid of the frame.
   std::vector<GradientEvidence> levels;

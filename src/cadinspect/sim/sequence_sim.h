@@ -22,7 +22,7 @@ namespace cadinspect {
 struct HandheldPathOptions {
   int frames = 120;
   double fps = 30;
-  double arc_deg = 80;          // azimuth swept over the sequence
+  double speed_deg_s = 8;       // azimuth swept per second (80 degrees over 300 frames at 30 fps)
   double azimuth_deg = 20;      // where it starts
   double elevation_deg = 50;    // mean elevation, with a slow wave of +-6 degrees
   double fill = 0.8;            // share of the image's smaller side the assembly's bounding sphere fills
