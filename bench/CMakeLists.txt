@@ -43,3 +43,8 @@ target_link_libraries(turntable_bench PRIVATE cadinspect_turntable)
 add_executable(lens_bench lens_bench.cc)
 target_link_libraries(lens_bench PRIVATE cadinspect_lens)
 target_compile_definitions(lens_bench PRIVATE CADINSPECT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+
+# Hand-held mode per frame: the real cube sequence and a simulated 1920x1080 one
+# (docs/BENCHMARKS.md, docs/HANDHELD.md).
+add_executable(track_bench track_bench.cc)
+target_link_libraries(track_bench PRIVATE cadinspect_inspect_handheld cadinspect_sim)
