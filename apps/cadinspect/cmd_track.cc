@@ -30,11 +30,14 @@ Action RegisterTrack(CLI::App& app) {
   app.add_option("--inspect-every", o->handheld.inspect_every, "inspect one tracked frame in this many")
       ->capture_default_str();
   app.add_option("--min-quality", o->handheld.min_quality,
-                 "tracking quality (inlier share) a frame needs to be inspected")->capture_default_str();
+                 "tracking quality (share of the outline supported beyond chance) a frame needs to be inspected")
+      ->capture_default_str();
   app.add_option("--track-levels", o->handheld.tracker.refine.pyramid_levels,
                  "edge pyramid levels of the frame-to-frame refinement")->capture_default_str();
   app.add_option("--lost-inliers", o->handheld.tracker.min_inlier_share,
                  "inlier share below which a frame is lost")->capture_default_str();
+  app.add_option("--lost-support", o->handheld.tracker.min_support_share,
+                 "share of the outline supported beyond chance below which a frame is lost")->capture_default_str();
   app.add_option("--lost-median-px", o->handheld.tracker.max_median_px,
                  "median edge distance above which a frame is lost, px")->capture_default_str();
   AddInspectionOptions(app, &o->handheld.inspection, true);
@@ -60,6 +63,7 @@ Action RegisterTrack(CLI::App& app) {
       frames.push_back({{"index", f.index},
                         {"cam_from_world", PoseToJson(f.cam_from_world)},
                         {"quality", f.quality},
+                        {"inlier_share", f.inlier_share},
                         {"median_edge_distance_px", f.median_px},
                         {"edgelets", f.edgelets},
                         {"state", ToString(f.state)},

@@ -24,6 +24,8 @@ void TrackerOptions::Check() const {
     throw InputError("<options>", "recovery_pyramid_levels", "expected 1..6");
   if (!(min_inlier_share >= 0 && min_inlier_share <= 1)) throw InputError("<options>", "min_inlier_share", "expected 0..1");
   if (!(max_median_px > 0)) throw InputError("<options>", "max_median_px", "expected > 0 px");
+  if (!(min_support_share >= 0 && min_support_share <= 1))
+    throw InputError("<options>", "min_support_share", "expected 0..1");
 }
 
 std::string ToString(TrackState state) { return state == TrackState::kTracked ? "tracked" : "lost"; }
@@ -75,15 +77,38 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
       RefinePoseOnEdges(pyramid, camera_, predicted, assembly_, *raycaster_, part_edgelets, refine, options_.filter);
   frame.edgelets = result.edgelets;
   frame.median_px = result.final_median_px;
-  frame.quality = result.edgelets > 0 ? static_cast<double>(result.inliers) / result.edgelets : 0.0;
+  frame.inlier_share = result.edgelets > 0 ? static_cast<double>(result.inliers) / result.edgelets : 0.0;
   frame.note = result.stop_reason;
-  const bool good = result.refined && frame.quality >= options_.min_inlier_share &&
-                    frame.median_px <= options_.max_median_px;
+  if (result.refined) {
+    // The outline's support at the refined pose, every part's visible edgelets pooled.
+    int tested = 0, supported = 0;
+    double chance = 0;
+    for (std::size_t p = 0; p < assembly_.parts.size(); ++p) {
+      const Part& part = assembly_.parts[p];
+      const auto projected = ProjectEdgelets(part_edgelets[p], part.world_from_part, camera_, result.cam_from_world,
+                                             options_.filter);
+      const auto status = FilterEdgelets(*raycaster_, camera_, result.cam_from_world, static_cast<int>(p), projected,
+                                         0.0, options_.filter);
+      std::vector<std::uint8_t> use(projected.size());
+      for (std::size_t i = 0; i < use.size(); ++i) use[i] = status[i] == EdgeletStatus::kConsidered;
+      const SupportCount count = CountSupport(levels.front(), projected, use, options_.evidence);
+      tested += count.tested;
+      supported += count.supported;
+      chance += count.chance * count.tested;
+    }
+    frame.quality = tested > 0 ? ShareBeyondChance(tested, supported, chance / tested) : 0.0;
+  }
+  const bool good = result.refined && frame.inlier_share >= options_.min_inlier_share &&
+                    frame.median_px <= options_.max_median_px && frame.quality >= options_.min_support_share;
   if (!good) {
-    if (result.refined)
-      frame.note += frame.quality < options_.min_inlier_share ? "; lost: too few inliers" : "; lost: edges too far";
-    else
+    if (!result.refined)
       frame.note += "; lost: not refined";
+    else if (frame.inlier_share < options_.min_inlier_share)
+      frame.note += "; lost: too few inliers";
+    else if (frame.median_px > options_.max_median_px)
+      frame.note += "; lost: edges too far";
+    else
+      frame.note += "; lost: outline supported too little";
     frame.cam_from_world = predicted;
     frame.state = TrackState::kLost;
     lost_ = true;

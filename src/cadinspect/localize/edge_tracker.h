@@ -31,6 +31,10 @@ struct TrackerOptions {
   int recovery_pyramid_levels = 4;      // levels while recovering from a lost frame
   bool constant_velocity = true;        // predict from the previous two poses
   double min_inlier_share = 0.3;        // inliers / visible edgelets below this: lost
+  // The share of the visible outline supported beyond chance at the refined pose (the
+  // inspection's a contrario support, compare/gradient_evidence) below this: lost. The
+  // inlier share alone follows the robust scale, and a pose locked on wrong edges keeps it.
+  double min_support_share = 0.25;
   double max_median_px = 3.0;           // final median edge distance above this: lost
   EvidenceOptions evidence;
   ViewEdgeletOptions view_edgelets;
@@ -47,7 +51,8 @@ struct TrackedFrame {
   int index = 0;
   Rigid3 cam_from_world;       // refined when tracked; the prediction when lost
   TrackState state = TrackState::kLost;
-  double quality = 0;          // inlier share of the visible edgelets (0..1)
+  double quality = 0;          // share of the visible outline supported beyond chance (0..1)
+  double inlier_share = 0;     // of the refinement's edgelets
   double median_px = 0;        // final median edge distance of the refinement
   int edgelets = 0;            // visible edgelets used
   std::string note;            // the refinement's stop reason, and why lost

@@ -17,7 +17,7 @@ struct HandheldOptions {
   TrackerOptions tracker;
   AssemblyInspectionOptions inspection;
   int inspect_every = 5;        // one tracked frame in this many is inspected
-  double min_quality = 0.5;     // tracked frames of a lower quality (inlier share) are not inspected
+  double min_quality = 0.5;     // tracked frames of a lower quality (outline support share) are not inspected
 
   void Check() const;  // InputError("<options>", field, ...)
 };

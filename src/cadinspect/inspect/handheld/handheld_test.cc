@@ -103,5 +103,41 @@ TEST(HandheldTest, ASimulatedSequenceIsTrackedWithinAPixelAndItsDefectsFound) {
   }
 }
 
+// A jerk (one frame blurred by 16 times the motion) and a hand over the lens for five
+// frames: the tracker calls the frames under the hand lost (rather than locking onto
+// the hand's edges), finds the view again from the last good pose, and is back within
+// a pixel of the exact poses.
+TEST(HandheldTest, AJerkAndAShortOcclusionAreSurvived) {
+  SampleAssemblyOptions sample;
+  sample.elements = 5;
+  const Assembly nominal = MakeSampleAssembly(sample);
+  const TrueScene scene = MakeTrueScene(nominal, {});
+  const Camera camera = Camera::Pinhole(640, 480, 800, 800, 319.5, 239.5);
+  HandheldPathOptions path;
+  path.frames = 100;
+  path.jerk_frames = {30};
+  path.occluded = {{60, 64}};
+  const SimulatedSequence simulated = SimulateSequence(nominal, scene, camera, path, {});
+  EdgeTracker tracker(nominal, camera, simulated.cam_from_world[0]);
+  std::vector<TrackedFrame> frames;
+  for (int k = 0; k < path.frames; ++k) frames.push_back(tracker.Track(simulated.frames[static_cast<std::size_t>(k)], k));
+  auto error = [&](int k) {
+    return ReprojectionErrorPx(nominal, camera, frames[static_cast<std::size_t>(k)].cam_from_world,
+                               simulated.cam_from_world[static_cast<std::size_t>(k)]);
+  };
+  int lost_under_hand = 0;
+  for (int k = 60; k <= 64; ++k) lost_under_hand += frames[static_cast<std::size_t>(k)].state == TrackState::kLost;
+  EXPECT_GE(lost_under_hand, 3) << "a hand over most of the view is not tracked through";
+  for (int k = 0; k < path.frames; ++k) {
+    if (k >= 60 && k <= 64) continue;
+    EXPECT_EQ(frames[static_cast<std::size_t>(k)].state, TrackState::kTracked) << "frame " << k;
+  }
+  // The jerk's frame itself may be off (about 4 px); the next ones are within 1.5 px,
+  // and back within a pixel ten frames later.
+  for (int k = 31; k < 60; ++k) EXPECT_LE(error(k), k < 40 ? 1.5 : 1.0) << "after the jerk, frame " << k;
+  // Recovered within ten frames of the hand leaving.
+  for (int k = 75; k < path.frames; ++k) EXPECT_LE(error(k), 1.0) << "after the occlusion, frame " << k;
+}
+
 }  // namespace
 }  // namespace cadinspect
