@@ -175,22 +175,18 @@ TEST(FilterTest, SparseRaysGiveTheSameAnswerAsDenseContextImages) {
 // the search lines afresh.
 TEST(ContextSamplerTest, KeptSamplesEqualFreshRaysAndAreCastOnce) {
   const OrbitScene scene(2);
-  const Assembly& assembly = scene.assembly;
-  const Raycaster& raycaster = scene.raycaster;
-  const Camera& camera = scene.camera;
-  const ViewSet& views = scene.views;
-  const int part = assembly.InspectedPartIndices().front();
-  const Part& p = assembly.parts[static_cast<std::size_t>(part)];
+  const int part = scene.assembly.InspectedPartIndices().front();
+  const Part& p = scene.assembly.parts[static_cast<std::size_t>(part)];
   const EdgeletModel model = ComputeEdgeletModel(*p.mesh);
   FilterOptions filter;
   std::mt19937 random(5);
-  for (const View& view : views.views) {
-    const ContextSampler kept(raycaster, camera, view.cam_from_world, part);
-    // Pixels: a block twice (the second time from the kept samples) and scattered ones.
+  for (const View& view : scene.views.views) {
+    const ContextSampler kept(scene.raycaster, scene.camera, view.cam_from_world, part);
+    // A block of pixels, then the same block shuffled (answered from the kept samples).
     std::vector<Eigen::Vector2i> pixels;
     for (int y = 200; y < 260; ++y)
       for (int x = 280; x < 360; ++x) pixels.emplace_back(x, y);
-    std::vector<ContextSample> first, again, scattered;
+    std::vector<ContextSample> first, again;
     kept.Sample(pixels, &first);
     EXPECT_EQ(kept.rays_cast(), pixels.size());
     std::shuffle(pixels.begin(), pixels.end(), random);
@@ -199,10 +195,10 @@ TEST(ContextSamplerTest, KeptSamplesEqualFreshRaysAndAreCastOnce) {
     // Against the rays themselves, cast here (the element hidden).
     const Rigid3 world_from_cam = view.cam_from_world.Inverse();
     std::vector<Ray3> rays;
-    for (const auto& px : pixels) rays.push_back(PixelRay(camera, world_from_cam, raycaster, px));
+    for (const auto& px : pixels) rays.push_back(PixelRay(scene.camera, world_from_cam, scene.raycaster, px));
     RayQuery query;
     query.hidden_parts = {part};
-    const std::vector<RayHit> hits = raycaster.Cast(rays, query);
+    const std::vector<RayHit> hits = scene.raycaster.Cast(rays, query);
     int on_context = 0;
     for (std::size_t i = 0; i < pixels.size(); ++i) {
       ASSERT_EQ(again[i].part, hits[i].part) << pixels[i].transpose();
@@ -211,7 +207,7 @@ TEST(ContextSamplerTest, KeptSamplesEqualFreshRaysAndAreCastOnce) {
       const Eigen::Vector3d point = rays[i].origin + static_cast<double>(hits[i].distance) * rays[i].direction.normalized();
       EXPECT_NEAR(again[i].depth, (view.cam_from_world * point).z(), 1e-3);
       EXPECT_NEAR(std::abs(again[i].normal.dot(hits[i].normal_in_world)), 1.0, 1e-6);
-      EXPECT_LE(again[i].normal.dot(rays[i].direction.cast<float>()), 0.0f) << "turned to face the camera";
+      EXPECT_LE(again[i].normal.dot(rays[i].direction.cast<float>()), 0.0f) << "turned to face the scene.camera";
     }
     EXPECT_GT(on_context, 100);
     // The filter at placements of a pose search, with and without the kept samples.
@@ -221,12 +217,12 @@ TEST(ContextSamplerTest, KeptSamplesEqualFreshRaysAndAreCastOnce) {
       const Rigid3 moved = Rigid3::Translation({0.3 * k, -0.2 * k, 0.1 * k}) *
                            Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), 0.002 * k);
       const auto projected =
-          ProjectEdgelets(model.static_edgelets, moved * p.world_from_part, camera, view.cam_from_world, filter);
-      const auto fresh = FilterEdgeletsAtPose(raycaster, camera, view.cam_from_world, part, moved, projected, 4, filter);
+          ProjectEdgelets(model.static_edgelets, moved * p.world_from_part, scene.camera, view.cam_from_world, filter);
+      const auto fresh = FilterEdgeletsAtPose(scene.raycaster, scene.camera, view.cam_from_world, part, moved, projected, 4, filter);
       const auto with_kept =
-          FilterEdgeletsAtPose(raycaster, camera, view.cam_from_world, part, moved, projected, 4, filter, &kept);
+          FilterEdgeletsAtPose(scene.raycaster, scene.camera, view.cam_from_world, part, moved, projected, 4, filter, &kept);
       ASSERT_EQ(fresh, with_kept) << "placement " << k << " in " << view.id;
-      if (k == 0) EXPECT_EQ(FilterEdgelets(raycaster, camera, view.cam_from_world, part, projected, 4, filter, &kept), fresh);
+      if (k == 0) EXPECT_EQ(FilterEdgelets(scene.raycaster, scene.camera, view.cam_from_world, part, projected, 4, filter, &kept), fresh);
       for (EdgeletStatus s : fresh) lines += s != EdgeletStatus::kOutside && s != EdgeletStatus::kHidden;
     }
     EXPECT_GT(lines, 200u);
