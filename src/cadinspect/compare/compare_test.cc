@@ -222,7 +222,9 @@ TEST(ContextSamplerTest, KeptSamplesEqualFreshRaysAndAreCastOnce) {
       const auto with_kept =
           FilterEdgeletsAtPose(scene.raycaster, scene.camera, view.cam_from_world, part, moved, projected, 4, filter, &kept);
       ASSERT_EQ(fresh, with_kept) << "placement " << k << " in " << view.id;
-      if (k == 0) EXPECT_EQ(FilterEdgelets(scene.raycaster, scene.camera, view.cam_from_world, part, projected, 4, filter, &kept), fresh);
+      if (k == 0) {
+        EXPECT_EQ(FilterEdgelets(scene.raycaster, scene.camera, view.cam_from_world, part, projected, 4, filter, &kept), fresh);
+      }
       for (EdgeletStatus s : fresh) lines += s != EdgeletStatus::kOutside && s != EdgeletStatus::kHidden;
     }
     EXPECT_GT(lines, 200u);
