@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <numbers>
+#include <optional>
 
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
@@ -54,7 +55,9 @@ void CheckSampler(const ContextSampler* context, int element, const Rigid3& cam_
 }
 
 // Marks the considered edgelets whose search line crosses an edge of the context.
-std::vector<EdgeletStatus> MarkParasitic(const ContextSampler& context, const Camera& camera,
+// context: the element's kept samples in this view, or null to cast the rays once.
+std::vector<EdgeletStatus> MarkParasitic(const Raycaster& raycaster, const Camera& camera, const Rigid3& cam_from_world,
+                                         int element, const ContextSampler* context,
                                          const std::vector<ProjectedEdgelet>& edgelets, double search_half_length_px,
                                          const FilterOptions& options, std::vector<EdgeletStatus> status);
 
@@ -169,9 +172,8 @@ std::vector<EdgeletStatus> FilterEdgelets(const Raycaster& raycaster, const Came
   options.Check();
   CheckSampler(context, element, cam_from_world);
   std::vector<EdgeletStatus> status = Visibility(raycaster, camera, cam_from_world, edgelets, options);
-  if (context) return MarkParasitic(*context, camera, edgelets, search_half_length_px, options, std::move(status));
-  const ContextSampler once(raycaster, camera, cam_from_world, element, /*keep=*/false);
-  return MarkParasitic(once, camera, edgelets, search_half_length_px, options, std::move(status));
+  return MarkParasitic(raycaster, camera, cam_from_world, element, context, edgelets, search_half_length_px, options,
+                       std::move(status));
 }
 
 std::vector<EdgeletStatus> FilterEdgeletsAtPose(const Raycaster& raycaster, const Camera& camera,
@@ -209,17 +211,19 @@ std::vector<EdgeletStatus> FilterEdgeletsAtPose(const Raycaster& raycaster, cons
                         (own_hits[k].hit() && own_hits[k].distance < limits[k]);
     status[index[k]] = hidden ? EdgeletStatus::kHidden : EdgeletStatus::kConsidered;
   }
-  if (context) return MarkParasitic(*context, camera, edgelets, search_half_length_px, options, std::move(status));
-  const ContextSampler once(raycaster, camera, cam_from_world, element, /*keep=*/false);
-  return MarkParasitic(once, camera, edgelets, search_half_length_px, options, std::move(status));
+  return MarkParasitic(raycaster, camera, cam_from_world, element, context, edgelets, search_half_length_px, options,
+                       std::move(status));
 }
 
 namespace {
 
-std::vector<EdgeletStatus> MarkParasitic(const ContextSampler& context, const Camera& camera,
+std::vector<EdgeletStatus> MarkParasitic(const Raycaster& raycaster, const Camera& camera, const Rigid3& cam_from_world,
+                                         int element, const ContextSampler* context,
                                          const std::vector<ProjectedEdgelet>& edgelets, double search_half_length_px,
                                          const FilterOptions& options, std::vector<EdgeletStatus> status) {
   if (search_half_length_px < 1) return status;  // a line of one pixel crosses no edge
+  std::optional<ContextSampler> once;
+  if (!context) context = &once.emplace(raycaster, camera, cam_from_world, element, /*keep=*/false);
   // The context (the element hidden) at every search-line pixel of the considered edgelets.
   std::vector<Eigen::Vector2i> pixels, line_pixels;
   std::vector<std::size_t> line_start, line_edgelet;
@@ -232,7 +236,7 @@ std::vector<EdgeletStatus> MarkParasitic(const ContextSampler& context, const Ca
   }
   line_start.push_back(pixels.size());
   std::vector<ContextSample> all;
-  context.Sample(pixels, &all);
+  context->Sample(pixels, &all);
   std::vector<ContextSample> samples;
   for (std::size_t l = 0; l + 1 < line_start.size(); ++l) {
     samples.assign(all.begin() + static_cast<std::ptrdiff_t>(line_start[l]),

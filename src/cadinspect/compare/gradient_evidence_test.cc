@@ -122,7 +122,7 @@ TEST(GradientEvidenceTest, OnNoiseAndTextureSupportIsAtChanceLevel) {
 // quantiles lie beyond the histogram's clip.
 TEST(GradientEvidenceTest, EqualsTheDirectDefinitionOnTexturedImages) {
   std::mt19937 random(11);
-  for (const auto [width, height, tile, sigma, blur] :
+  for (const auto& [width, height, tile, sigma, blur] :
        {std::tuple{333, 201, 48, 3.0, 1.0}, std::tuple{640, 480, 17, 3.0, 1.0}, std::tuple{97, 53, 64, 3.0, 1.0},
         std::tuple{200, 150, 32, 30.0, 0.0}, std::tuple{150, 333, 48, 3.0, 2.6}}) {
     cv::Mat image = NoiseImage(width, height, 110, sigma, random());
@@ -136,7 +136,9 @@ TEST(GradientEvidenceTest, EqualsTheDirectDefinitionOnTexturedImages) {
     options.noise_tile_px = tile;
     options.blur_sigma_px = blur;
     const GradientEvidence evidence = ComputeGradientEvidence(image, options);
-    if (sigma > 10) EXPECT_GT(evidence.median_noise * std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile)), 32.0);
+    if (sigma > 10) {
+      EXPECT_GT(evidence.median_noise * std::sqrt(-2.0 * std::log(1.0 - options.noise_quantile)), 32.0);
+    }
     // The gradient against OpenCV's whole-image calls (the evidence works in bands).
     cv::Mat smooth = image, gx, gy;
     if (blur > 0) cv::GaussianBlur(image, smooth, cv::Size(0, 0), blur, blur, cv::BORDER_REPLICATE);

@@ -33,4 +33,14 @@ ImageEdges DetectEdges(const cv::Mat& grey, const CannyOptions& options) {
   return out;
 }
 
+std::vector<cv::Mat> HalvingPyramid(const cv::Mat& grey, int levels) {
+  std::vector<cv::Mat> pyramid = {grey};
+  for (int l = 1; l < levels; ++l) {
+    cv::Mat smaller;
+    cv::pyrDown(pyramid.back(), smaller);
+    pyramid.push_back(smaller);
+  }
+  return pyramid;
+}
+
 }  // namespace cadinspect

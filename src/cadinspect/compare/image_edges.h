@@ -4,6 +4,8 @@
 
 #include <opencv2/core.hpp>
 
+#include <vector>
+
 namespace cadinspect {
 
 struct CannyOptions {
@@ -25,5 +27,9 @@ struct ImageEdges {
 
 // grey: 8-bit, one channel.
 ImageEdges DetectEdges(const cv::Mat& grey, const CannyOptions& options = {});
+
+// The image at scales 1, 1/2, 1/4, ... (`levels` images, cv::pyrDown each time; level
+// 0 is `grey` itself): the levels of a coarse-to-fine edge pyramid.
+std::vector<cv::Mat> HalvingPyramid(const cv::Mat& grey, int levels);
 
 }  // namespace cadinspect

@@ -1,7 +1,5 @@
 #include "cadinspect/localize/edge_tracker.h"
 
-#include <opencv2/imgproc.hpp>
-
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
 
@@ -55,14 +53,8 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   if (lost_) refine.pyramid_levels = std::max(refine.pyramid_levels, options_.recovery_pyramid_levels);
   // The edge pyramid of the frame.
   std::vector<GradientEvidence> levels;
-  levels.push_back(ComputeGradientEvidence(grey, options_.evidence));
-  cv::Mat level = grey;
-  for (int l = 1; l < refine.pyramid_levels; ++l) {
-    cv::Mat smaller;
-    cv::pyrDown(level, smaller);
-    level = smaller;
+  for (const cv::Mat& level : HalvingPyramid(grey, refine.pyramid_levels))
     levels.push_back(ComputeGradientEvidence(level, options_.evidence));
-  }
   std::vector<ImageEdges> edges;
   for (const GradientEvidence& e : levels) edges.push_back(e.AsImageEdges());
   std::vector<const ImageEdges*> pyramid;

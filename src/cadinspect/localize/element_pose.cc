@@ -255,34 +255,40 @@ void ElementPoseOptions::Check() const {
 
 namespace {
 
-// One view's octants (PoolByOctant of its considered edgelets) added to `cells` and to
-// the tested-weighted chance sums.
-void AddOctants(const ViewProjection& p, const std::vector<EdgeletSupport>& each, const Eigen::Vector3f& centre,
-                const EvidenceOptions& evidence, int half_axis, int half_side, std::array<SupportCount, 8>* cells,
-                std::array<double, 8>* chance) {
-  std::vector<std::uint8_t> use(p.projected.size());
-  for (std::size_t i = 0; i < use.size(); ++i) use[i] = p.status[i] == EdgeletStatus::kConsidered;
-  const std::array<SupportCount, 8> view = PoolByOctant(p.edgelets, use, each, centre, evidence, half_axis, half_side);
-  for (int cell = 0; cell < 8; ++cell) {
-    (*cells)[cell].tested += view[cell].tested;
-    (*cells)[cell].supported += view[cell].supported;
-    (*chance)[cell] += view[cell].chance * view[cell].tested;
-  }
-}
-
-void FinishOctants(const std::array<double, 8>& chance, std::array<SupportCount, 8>* cells) {
-  for (int cell = 0; cell < 8; ++cell)
-    (*cells)[cell].chance = (*cells)[cell].tested > 0 ? chance[cell] / (*cells)[cell].tested : 1.0;
+// An edgelet's side of the element's box along one of its axes.
+bool InHalf(const Edgelet& e, const Eigen::Vector3f& centre, int axis, int side) {
+  return (e.point[axis] > centre[axis]) == (side == 1);
 }
 
 }  // namespace
+
+SupportCount PoolCounts(const std::vector<SupportCount>& counts) {
+  SupportCount pooled;
+  double chance = 0;
+  for (const SupportCount& k : counts) {
+    pooled.tested += k.tested;
+    pooled.supported += k.supported;
+    chance += k.chance * k.tested;
+  }
+  pooled.chance = pooled.tested > 0 ? chance / pooled.tested : 1.0;
+  return pooled;
+}
+
+std::array<SupportCount, 8> PoolOctantsOverViews(const std::vector<std::array<SupportCount, 8>>& views) {
+  std::array<SupportCount, 8> pooled{};
+  std::vector<SupportCount> cell_views(views.size());
+  for (int cell = 0; cell < 8; ++cell) {
+    for (std::size_t v = 0; v < views.size(); ++v) cell_views[v] = views[v][cell];
+    pooled[cell] = PoolCounts(cell_views);
+  }
+  return pooled;
+}
 
 PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
                                     const Rigid3& world_from_part, std::array<SupportCount, 8>* octants) {
   PlacementSupport support;
   double chance_weighted = 0;
-  std::array<double, 8> octant_chance{};
-  if (octants) *octants = {};
+  std::vector<std::array<SupportCount, 8>> view_octants;
   const Eigen::Vector3f centre = context.mesh->bounding_box().center().cast<float>();
   for (const ElementPoseView& view : views) {
     const ViewProjection p = ProjectAt(context, view, world_from_part, context.evidence.search_px);
@@ -293,12 +299,12 @@ PlacementSupport SupportAtPlacement(const ElementPoseContext& context, const std
     support.tested += count.tested;
     support.supported += count.supported;
     chance_weighted += count.chance * count.tested;
-    if (octants) AddOctants(p, each, centre, context.evidence, -1, 0, octants, &octant_chance);
+    if (octants) view_octants.push_back(PoolByOctant(p.edgelets, use, each, centre, context.evidence));
   }
   support.chance = support.tested > 0 ? chance_weighted / support.tested : 1.0;
   support.log10_nfa =
       Log10Nfa(support.tested, support.supported, support.chance, Units(context), context.tests);
-  if (octants) FinishOctants(octant_chance, octants);
+  if (octants) *octants = PoolOctantsOverViews(view_octants);
   return support;
 }
 
@@ -306,21 +312,18 @@ std::array<SupportCount, 8> SupportByOctant(const ElementPoseContext& context, c
                                             const Rigid3& world_from_part, int half_axis, int half_side) {
   CADINSPECT_CHECK(half_axis >= -1 && half_axis < 3 && (half_side == 0 || half_side == 1))
       << "a box half: axis 0..2 (or -1: the whole box), side 0 or 1";
-  std::array<SupportCount, 8> cells{};
-  std::array<double, 8> chance{};
+  std::vector<std::array<SupportCount, 8>> view_octants;
   const Eigen::Vector3f centre = context.mesh->bounding_box().center().cast<float>();
   std::function<bool(const Edgelet&)> in_half;
-  if (half_axis >= 0)
-    in_half = [&](const Edgelet& e) { return (e.point[half_axis] > centre[half_axis]) == (half_side == 1); };
+  if (half_axis >= 0) in_half = [&](const Edgelet& e) { return InHalf(e, centre, half_axis, half_side); };
   for (const ElementPoseView& view : views) {
     const ViewProjection p = ProjectAt(context, view, world_from_part, context.evidence.search_px, in_half);
     std::vector<std::uint8_t> use(p.projected.size());
     for (std::size_t i = 0; i < use.size(); ++i) use[i] = p.status[i] == EdgeletStatus::kConsidered;
     const std::vector<EdgeletSupport> each = SupportOfEdgelets(*view.evidence, p.projected, use, context.evidence);
-    AddOctants(p, each, centre, context.evidence, half_axis, half_side, &cells, &chance);
+    view_octants.push_back(PoolByOctant(p.edgelets, use, each, centre, context.evidence, half_axis, half_side));
   }
-  FinishOctants(chance, &cells);
-  return cells;
+  return PoolOctantsOverViews(view_octants);
 }
 
 std::array<SupportCount, 8> PoolByOctant(const std::vector<Edgelet>& edgelets, const std::vector<std::uint8_t>& use,
@@ -354,17 +357,10 @@ double FinestMmPerPixel(const std::vector<ElementPoseView>& views, const Eigen::
 }
 
 SupportCount SupportOfHalf(const std::array<SupportCount, 8>& octants, int axis, int side) {
-  SupportCount half;
-  double chance = 0;
-  for (int cell = 0; cell < 8; ++cell) {
-    if (((cell >> axis) & 1) != side) continue;
-    const SupportCount& k = octants[static_cast<std::size_t>(cell)];
-    half.tested += k.tested;
-    half.supported += k.supported;
-    chance += k.chance * k.tested;
-  }
-  half.chance = half.tested > 0 ? chance / half.tested : 1.0;
-  return half;
+  std::vector<SupportCount> cells;
+  for (int cell = 0; cell < 8; ++cell)
+    if (((cell >> axis) & 1) == side) cells.push_back(octants[static_cast<std::size_t>(cell)]);
+  return PoolCounts(cells);
 }
 
 HalfShift BestHalfShift(const ElementPoseContext& context, const std::vector<ElementPoseView>& views,
@@ -378,7 +374,7 @@ HalfShift BestHalfShift(const ElementPoseContext& context, const std::vector<Ele
   const Eigen::Vector3f centre = box.center().cast<float>();
   const double extent = box.sizes()[axis];
   const double cos_tol = std::cos(context.evidence.orientation_tolerance_deg * kDegree);
-  auto in_half = [&](const Edgelet& e) { return (e.point[axis] > centre[axis]) == (side == 1); };
+  auto in_half = [&](const Edgelet& e) { return InHalf(e, centre, axis, side); };
   // Bins of the support distance at the element's nearest view.
   const double mm_per_px = FinestMmPerPixel(views, world_from_part * box.center());
   const double bin_mm = std::max(1e-3, mm_per_px * std::max(1.0, context.evidence.search_px));

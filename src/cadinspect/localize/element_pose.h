@@ -139,6 +139,12 @@ double FinestMmPerPixel(const std::vector<ElementPoseView>& views, const Eigen::
 // pooled: counts add, the chance level is their tested-weighted mean.
 SupportCount SupportOfHalf(const std::array<SupportCount, 8>& octants, int axis, int side);
 
+// Counts pooled: tested and supported add, the chance level is the tested-weighted mean
+// (1 when nothing was tested: nothing can be beyond it).
+SupportCount PoolCounts(const std::vector<SupportCount>& counts);
+// Per-view octant counts pooled over the views, octant by octant (PoolCounts).
+std::array<SupportCount, 8> PoolOctantsOverViews(const std::vector<std::array<SupportCount, 8>>& views);
+
 // The shape test (issue 17): one half of the element's outline moved on its own along
 // the box axis that splits it. A part that is shorter or longer than the CAD's along an
 // axis (a shorter leg, a lower flange, a shorter shaft) shows the outline of that half

@@ -13,6 +13,7 @@
 #include "cadinspect/io/json_pose.h"
 #include "cadinspect/io/sequence.h"
 #include "cadinspect/io/views_json.h"
+#include "cadinspect/sim/station.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/files.h"
 #include "cadinspect/util/json.h"
@@ -65,11 +66,8 @@ SimulatedSequence SimulateSequence(const Assembly& nominal, const TrueScene& sce
   sensor.Check();
   SimulatedSequence out;
   out.camera = camera;
-  const Eigen::AlignedBox3d box = nominal.WorldBoundingBox();
-  const Eigen::Vector3d centre = box.center();
-  const double radius = 0.5 * box.diagonal().norm();
-  const double half_angle = std::atan(0.5 * path.fill * std::min(camera.width() / camera.fx(), camera.height() / camera.fy()));
-  const double distance = radius / std::sin(half_angle);
+  const Eigen::Vector3d centre = nominal.WorldBoundingBox().center();
+  const double distance = ViewingDistance(nominal, camera, path.fill);
   const Tremor tremor(path.seed);
   // The pose at a (fractional) frame time.
   auto pose_at = [&](double t) {

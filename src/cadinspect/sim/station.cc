@@ -95,20 +95,19 @@ SimulatedViews SimulateViews(const Assembly& nominal, const TrueScene& scene, co
 
 Camera DefaultInspectionCamera() { return Camera::Pinhole(1280, 960, 1800, 1800, 639.5, 479.5); }
 
+double ViewingDistance(const Assembly& assembly, const Camera& camera, double fill) {
+  const double radius = 0.5 * assembly.WorldBoundingBox().diagonal().norm();
+  if (camera.model() == CameraModel::kTelecentric) return 3 * radius + 100;
+  const double half_angle = std::atan(0.5 * fill * std::min(camera.width() / camera.fx(), camera.height() / camera.fy()));
+  return radius / std::sin(half_angle);
+}
+
 ViewSet MakeOrbitViews(const Assembly& assembly, const Camera& camera, const OrbitOptions& options) {
   CADINSPECT_CHECK(options.count >= 1 && options.fill > 0 && options.fill <= 1);
   ViewSet set;
   set.cameras["inspection"] = camera;
-  const Eigen::AlignedBox3d box = assembly.WorldBoundingBox();
-  const Eigen::Vector3d centre = box.center();
-  const double radius = 0.5 * box.diagonal().norm();
-  double distance;
-  if (camera.model() == CameraModel::kTelecentric) {
-    distance = 3 * radius + 100;
-  } else {
-    const double half_angle = std::atan(0.5 * options.fill * std::min(camera.width() / camera.fx(), camera.height() / camera.fy()));
-    distance = radius / std::sin(half_angle);
-  }
+  const Eigen::Vector3d centre = assembly.WorldBoundingBox().center();
+  const double distance = ViewingDistance(assembly, camera, options.fill);
   const double elevation = options.elevation_deg * std::numbers::pi / 180;
   for (int i = 0; i < options.count; ++i) {
     const double azimuth = (options.azimuth_offset_deg + 360.0 * i / options.count) * std::numbers::pi / 180;

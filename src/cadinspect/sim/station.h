@@ -65,6 +65,10 @@ struct OrbitOptions {
   double fill = 0.95;            // fraction of the smaller image side the assembly's bounding sphere fills
 };
 
+// The distance from the assembly's centre at which its bounding sphere fills `fill` of
+// the image's smaller side (a telecentric camera: well outside the sphere).
+double ViewingDistance(const Assembly& assembly, const Camera& camera, double fill);
+
 // Views on a circle around the assembly, looking at its centre, named v00, v01, ...,
 // images images/vNN.png, all with camera "inspection".
 ViewSet MakeOrbitViews(const Assembly& assembly, const Camera& camera, const OrbitOptions& options = {});

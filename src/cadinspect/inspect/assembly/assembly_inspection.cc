@@ -246,14 +246,10 @@ std::vector<ElementView> AssemblyInspector::InspectView(const std::string& view_
   std::vector<ImageEdges> coarse;
   std::vector<const ImageEdges*> pyramid = {&edges};
   if (options_.refine.enabled) {
-    cv::Mat level = grey;
-    for (int l = 1; l < options_.refine.pyramid_levels; ++l) {
-      cv::Mat smaller;
-      cv::pyrDown(level, smaller);
-      level = smaller;
-      coarse.push_back(paper ? DetectEdges(level, options_.canny)
-                             : ComputeGradientEvidence(level, options_.evidence).AsImageEdges());
-    }
+    const std::vector<cv::Mat> levels = HalvingPyramid(grey, options_.refine.pyramid_levels);
+    for (std::size_t l = 1; l < levels.size(); ++l)
+      coarse.push_back(paper ? DetectEdges(levels[l], options_.canny)
+                             : ComputeGradientEvidence(levels[l], options_.evidence).AsImageEdges());
     for (const auto& e : coarse) pyramid.push_back(&e);
   }
   const PoseRefinementResult refinement =
@@ -634,23 +630,14 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   }
   if (significant && element->support_share >= options_.min_support_share && options_.shape_test &&
       options_.element_pose.enabled) {
-    // At the fitted placement the fit's own scoring counted the octants already.
     // The octants from the tests that gave the judged support: the local fit's scoring at
     // its placement, the views' own at the nominal one.
     std::array<SupportCount, 8> octants = pose.best_octants;
     if (!judged_fitted) {
-      octants = {};
-      std::array<double, 8> chance{};
-      for (const ElementView& view : element->views) {
-        if (view.decision == Decision::kUninspectable) continue;
-        for (int cell = 0; cell < 8; ++cell) {
-          octants[cell].tested += view.octants[cell].tested;
-          octants[cell].supported += view.octants[cell].supported;
-          chance[cell] += view.octants[cell].chance * view.octants[cell].tested;
-        }
-      }
-      for (int cell = 0; cell < 8; ++cell)
-        octants[cell].chance = octants[cell].tested > 0 ? chance[cell] / octants[cell].tested : 1.0;
+      std::vector<std::array<SupportCount, 8>> view_octants;
+      for (const ElementView& view : element->views)
+        if (view.decision != Decision::kUninspectable) view_octants.push_back(view.octants);
+      octants = PoolOctantsOverViews(view_octants);
     }
     // The shape: one half of the element's box (along one of its axes) whose outline is
     // supported much less than the whole and is found beside on its own, moved along
