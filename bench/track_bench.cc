@@ -80,10 +80,10 @@ int main(int argc, char** argv) {
   const auto start = std::chrono::steady_clock::now();
   const HandheldResult result = TrackAndInspect(sequence, {});
   const double total = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  std::printf("simulated: track and inspect (1 frame in 5) %.1f ms a frame (tracking with PNG decoding %.1f, inspection "
-              "%.1f ms a frame; %zu frames inspected)\n",
-              1000 * total / frames, 1000 * result.tracking_seconds / frames, 1000 * result.inspection_seconds / frames,
-              result.inspected_frames.size());
+  std::printf("simulated: track and inspect %.1f ms a frame with PNG decoding (tracking %.1f, inspected frames' views "
+              "%.1f, final decisions %.1f ms a frame; %zu frames inspected)\n",
+              1000 * total / frames, 1000 * result.tracking_seconds / frames, 1000 * result.view_seconds / frames,
+              1000 * result.decision_seconds / frames, result.inspected_frames.size());
   std::filesystem::remove_all(folder);
   return 0;
 }

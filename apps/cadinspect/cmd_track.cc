@@ -1,33 +1,82 @@
-// cadinspect track <sequence> --out DIR: the hand-held mode (issue 18). Tracks the
-// camera through the sequence against the CAD, inspects the well-tracked frames, and
-// writes DIR/poses.json (every frame's pose, quality and state) and DIR/result.json (as
-// inspect's, its views the inspected frames).
+// cadinspect track <sequence> --out DIR [--plan plan.json] [--live]: the hand-held mode
+// (issue 18, docs/HANDHELD.md). Tracks the camera through the sequence against the CAD,
+// inspects the well-tracked key frames, updates each element's state as frames arrive
+// and guides to the viewpoints still needed; writes DIR/poses.json (every frame's pose,
+// quality and state), DIR/result.json (as inspect's, with the frames that decided each
+// element), DIR/overlay.mp4 (the video with the CAD's outline in the elements' colours
+// and the guidance arrow) and DIR/report.html. --live prints one JSON line per frame on
+// stdout (pose, quality, element states, guidance) and a last line with the decisions.
 #include <unistd.h>
 
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "commands.h"
 #include "cadinspect/inspect/assembly/result_json.h"
 #include "cadinspect/inspect/handheld/handheld.h"
 #include "cadinspect/io/json_pose.h"
+#include "cadinspect/io/video_writer.h"
+#include "cadinspect/report/handheld_report.h"
+#include "cadinspect/report/overlay.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/files.h"
 #include "cadinspect/util/json.h"
 
 namespace cadinspect::app {
+namespace {
+
+Json Vector3Json(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
+Json LiveJson(const FrameUpdate& update, const Assembly& assembly) {
+  Json elements = Json::array();
+  for (const ElementLive& e : update.elements) {
+    Json j = {{"name", e.name}, {"state", LiveStateName(e.decision)}, {"support_share", e.support_share},
+              {"frames", e.frames}};
+    if (!e.reason.empty()) j["reason"] = e.reason;
+    elements.push_back(j);
+  }
+  Json guidance = Json::array();
+  for (const Guidance& g : update.guidance)
+    guidance.push_back({{"element", assembly.parts[static_cast<std::size_t>(g.element)].name},
+                        {"viewpoint", g.viewpoint},
+                        {"move_mm", Vector3Json(g.move_mm)},
+                        {"turn_deg", Vector3Json(g.turn_deg)},
+                        {"distance_mm", g.distance_mm},
+                        {"angle_deg", g.angle_deg},
+                        {"visited", g.visited}});
+  return {{"type", "frame"},
+          {"index", update.frame.index},
+          {"state", ToString(update.frame.state)},
+          {"quality", update.frame.quality},
+          {"cam_from_world", PoseToJson(update.frame.cam_from_world)},
+          {"inspected", update.inspected},
+          {"elements", elements},
+          {"guidance", guidance},
+          {"ms", 1000 * update.seconds}};
+}
+
+}  // namespace
 
 Action RegisterTrack(CLI::App& app) {
   struct Options {
-    std::string sequence, out;
-    bool overwrite = false;
+    std::string sequence, out, plan;
+    bool overwrite = false, live = false, video = true;
     HandheldOptions handheld;
   };
   auto o = std::make_shared<Options>();
   app.add_option("sequence", o->sequence, "sequence folder (FORMATS.md, \"Sequence folder\")")->required();
-  app.add_option("--out", o->out, "output folder for poses.json and result.json")->required();
+  app.add_option("--out", o->out, "output folder for poses.json, result.json, report.html and the overlay video")
+      ->required();
+  app.add_option("--plan", o->plan, "plan.json of `cadinspect plan`: the viewpoints guidance leads to "
+                                    "(default: the planner's candidates for each element)");
+  app.add_flag("--live", o->live, "print one JSON line per frame on stdout (pose, quality, element states, guidance)");
+  app.add_flag("!--no-video", o->video, "do not write the overlay video");
   app.add_flag("--overwrite", o->overwrite, "replace the files of an existing output folder");
-  app.add_option("--inspect-every", o->handheld.inspect_every, "inspect one tracked frame in this many")
+  app.add_option("--inspect-every", o->handheld.inspect_every, "inspect at most one tracked frame in this many")
+      ->capture_default_str();
+  app.add_option("--key-frame-deg", o->handheld.key_frame_deg,
+                 "inspect a frame only when its viewing direction is this far from every inspected frame's (0: off)")
       ->capture_default_str();
   app.add_option("--min-quality", o->handheld.min_quality,
                  "tracking quality (share of the outline supported beyond chance) a frame needs to be inspected")
@@ -40,22 +89,53 @@ Action RegisterTrack(CLI::App& app) {
                  "share of the outline supported beyond chance below which a frame is lost")->capture_default_str();
   app.add_option("--lost-median-px", o->handheld.tracker.max_median_px,
                  "median edge distance above which a frame is lost, px")->capture_default_str();
+  app.add_option("--reached-mm", o->handheld.guidance.reached_mm,
+                 "guidance: a viewpoint counts as visited within this distance ...")->capture_default_str();
+  app.add_option("--reached-deg", o->handheld.guidance.reached_deg, "... and this turn")->capture_default_str();
   AddInspectionOptions(app, &o->handheld.inspection, true);
   return [o]() {
+    o->handheld.Check();
     const Sequence sequence = ReadSequence(o->sequence);
+    std::vector<Viewpoint> viewpoints;
+    if (!o->plan.empty()) {
+      viewpoints = ViewpointsFromPlan(ReadPlanViewpoints(o->plan), sequence.assembly, o->plan);
+    } else {
+      const Raycaster raycaster(sequence.assembly);
+      viewpoints = CandidateViewpoints(sequence.assembly, raycaster, sequence.camera);
+    }
     PrepareOutputFolder(o->out, o->overwrite);
-    const bool terminal = isatty(STDERR_FILENO);
-    const HandheldResult result = TrackAndInspect(sequence, o->handheld, [&](int done, int total) {
-      if (!terminal) return;
-      if (total > 0) {
-        const int width = 30, filled = width * std::min(done, total) / total;
-        std::cerr << "\rtracking [" << std::string(static_cast<std::size_t>(filled), '#')
-                  << std::string(static_cast<std::size_t>(width - filled), ' ') << "] " << done << "/" << total << std::flush;
-      } else {
-        std::cerr << "\rtracking frame " << done << std::flush;
+    const std::filesystem::path out(o->out);
+    const bool terminal = !o->live && isatty(STDERR_FILENO);
+    HandheldSession session(sequence.assembly, sequence.camera, sequence.first_cam_from_world, o->handheld,
+                            std::move(viewpoints));
+    std::optional<VideoFileWriter> video;
+    if (o->video) video.emplace(out / "overlay", sequence.fps, cv::Size(sequence.camera.width(), sequence.camera.height()));
+    std::vector<std::pair<int, cv::Mat>> inspected_images;
+    FrameReader reader(sequence);
+    cv::Mat grey;
+    int index = 0, done = 0;
+    while (reader.Next(&grey, &index)) {
+      const FrameUpdate update = session.Feed(grey, index);
+      if (update.inspected) inspected_images.emplace_back(index, grey.clone());
+      if (video) video->Write(DrawHandheldFrame(grey, sequence.assembly, session.tracker().outline(), update));
+      ++done;
+      if (o->live) {
+        std::cout << LiveJson(update, sequence.assembly).dump() << "\n" << std::flush;
+      } else if (terminal) {
+        const int total = reader.count();
+        if (total > 0) {
+          const int width = 30, filled = width * std::min(done, total) / total;
+          std::cerr << "\rtracking [" << std::string(static_cast<std::size_t>(filled), '#')
+                    << std::string(static_cast<std::size_t>(width - filled), ' ') << "] " << done << "/" << total
+                    << std::flush;
+        } else {
+          std::cerr << "\rtracking frame " << done << std::flush;
+        }
       }
-    });
+    }
     if (terminal) std::cerr << "\n";
+    const HandheldResult result = session.Finish(sequence.name);
+
     Json frames = Json::array();
     int lost = 0;
     for (const TrackedFrame& f : result.frames) {
@@ -69,23 +149,50 @@ Action RegisterTrack(CLI::App& app) {
                         {"state", ToString(f.state)},
                         {"note", f.note}});
     }
-    const std::filesystem::path out(o->out);
     WriteJsonFile(out / "poses.json", {{"format", "cadinspect.track/1"},
                                        {"sequence", sequence.name},
                                        {"frames", frames},
                                        {"tracking_seconds", result.tracking_seconds}});
     Json json = ResultToJson(result.inspection, o->handheld.inspection);
     Json inspected = Json::array();
-    for (int index : result.inspected_frames) inspected.push_back(index);
+    for (int i : result.inspected_frames) inspected.push_back(i);
     json["inspected_frames"] = inspected;
-    json["inspection_seconds"] = result.inspection_seconds;
+    for (std::size_t e = 0; e < result.inspection.elements.size(); ++e) {
+      Json decided = Json::array();
+      for (int i : result.element_frames[e]) decided.push_back(i);
+      json["parts"][result.inspection.elements[e].name]["frames"] = decided;
+    }
+    json["seconds"] = {{"tracking", result.tracking_seconds},
+                       {"views", result.view_seconds},
+                       {"decisions", result.decision_seconds}};
     WriteJsonFile(out / "result.json", json);
+
+    HandheldReportInput report;
+    report.sequence = sequence.name;
+    report.result = &result;
+    for (std::size_t k = 0; k < inspected_images.size(); ++k) {
+      std::vector<const ElementView*> views;
+      for (const ElementResult& e : result.inspection.elements)
+        if (k < e.views.size()) views.push_back(&e.views[k]);
+      report.key_frames.push_back({inspected_images[k].first, DrawEdgelets(inspected_images[k].second, views)});
+    }
+    if (video) report.video = video->Commit().filename().string();
+    WriteHandheldReport(out / "report.html", report);
+
+    std::ostream& summary = o->live ? std::cerr : std::cout;
+    if (o->live) {
+      Json final_line = {{"type", "final"}, {"parts", json["parts"]}};
+      std::cout << final_line.dump() << "\n" << std::flush;
+    }
     for (const ElementResult& e : result.inspection.elements)
-      std::cout << "  " << e.name << ": " << ToString(e.decision) << (e.reason.empty() ? "" : " " + e.reason) << ": "
-                << e.explanation << "\n";
-    std::cout << result.frames.size() << " frames, " << lost << " lost, " << result.inspected_frames.size()
-              << " inspected; tracking " << result.tracking_seconds * 1000 / std::max<std::size_t>(1, result.frames.size())
-              << " ms a frame; wrote " << o->out << "/poses.json and " << o->out << "/result.json\n";
+      summary << "  " << e.name << ": " << ToString(e.decision) << (e.reason.empty() ? "" : " " + e.reason) << ": "
+              << e.explanation << "\n";
+    const double n = std::max<double>(1, static_cast<double>(result.frames.size()));
+    summary << result.frames.size() << " frames, " << lost << " lost, " << result.inspected_frames.size()
+            << " inspected; tracking " << result.tracking_seconds * 1000 / n << " ms a frame, inspection "
+            << (result.view_seconds + result.decision_seconds) * 1000 / n << " ms a frame; wrote " << o->out
+            << "/poses.json, result.json, report.html" << (video ? ", " + video->path().filename().string() : "")
+            << "\n";
     return 0;
   };
 }

@@ -187,9 +187,12 @@ fi
 cube_seq="$shared/data/video-dev/cube_seq"
 if [ -d "$cube_seq" ]; then
   # The hand-held mode on ViSP's real cube sequence: every frame tracked, both parts ok.
-  check track-cube-seq 0 '100 frames, 0 lost, 20 inspected' -- "$bin" track "$cube_seq" --out "$work/track"
+  check track-cube-seq 0 '100 frames, 0 lost, [0-9]+ inspected' -- "$bin" track "$cube_seq" --out "$work/track"
   check track-poses 0 '"cadinspect.track/1"' -- grep '"format"' "$work/track/poses.json"
   check track-result-ok 0 '"inspected_frames"' -- grep '"inspected_frames"' "$work/track/result.json"
+  for f in report.html overlay.mp4; do
+    if [ -s "$work/track/$f" ]; then pass "track wrote $f"; else fail "track did not write $f"; fi
+  done
   check track-refuses-overwrite 2 'not empty.*--overwrite' -- "$bin" track "$cube_seq" --out "$work/track"
 else
   echo "skip track-cube-seq: $cube_seq not found"
@@ -197,6 +200,38 @@ fi
 check simulate-sequence 0 'hand-held sequence of 12 frames' -- "$bin" simulate --sample 3 --orbit 1 --sequence 12 --defect bolt_1:missing --jerk 6 --out "$work/seq"
 check simulate-sequence-truth 0 '"cadinspect.sequence_truth/1"' -- grep '"format"' "$work/seq/truth.json"
 check track-simulated 0 '12 frames' -- "$bin" track "$work/seq" --out "$work/seqtrack" --inspect-every 3
+# --live: one JSON object a line on stdout, one per frame, then the decisions; the
+# missing bolt is sent guidance until it is decided.
+"$bin" track "$work/seq" --out "$work/seqlive" --inspect-every 3 --live --no-video > "$work/live.out" 2> "$work/live.err"
+rc=$?
+lines=$(wc -l < "$work/live.out")
+frames=$(grep -c '^{.*"type":"frame"' "$work/live.out")
+finals=$(grep -c '^{.*"type":"final"' "$work/live.out")
+if [ $rc -eq 0 ] && [ "$lines" -eq 13 ] && [ "$frames" -eq 12 ] && [ "$finals" -eq 1 ] && [ "$(tail -1 "$work/live.out" | grep -c '"type":"final"')" -eq 1 ]; then
+  pass "track --live prints 12 frame lines and a final line"
+else
+  fail "track --live: exit $rc, $lines lines, $frames frame lines, $finals final lines"; head -3 "$work/live.err"
+fi
+if grep -q '"name":"bolt_1","reason":"[a-z ]*","state":"nok"' "$work/live.out"; then
+  pass "track --live calls the missing bolt nok as the frames arrive"
+else
+  fail "track --live never calls the missing bolt nok"; head -c 600 "$work/live.out"
+fi
+# No frame good enough to inspect (quality 1 is never reached): every element stays
+# undecided, and each frame's guidance leads to a viewpoint for each of them.
+"$bin" track "$work/seq" --out "$work/seqguide" --min-quality 1 --live --no-video > "$work/guide.out" 2> "$work/guide.err"
+guided=$(grep '"type":"frame"' "$work/guide.out" | head -1 | grep -o '"viewpoint":"' | wc -l)
+undecided=$(grep '"type":"frame"' "$work/guide.out" | head -1 | grep -o '"state":"undecided"' | wc -l)
+if [ "$undecided" -gt 0 ] && [ "$guided" -eq "$undecided" ]; then
+  pass "track --live guides each undecided element ($guided)"
+else
+  fail "track --live: $guided guided of $undecided undecided elements"; head -c 600 "$work/guide.out"
+fi
+[ ! -e "$work/seqlive/overlay.mp4" ] && pass "track --no-video writes no video" || fail "track --no-video wrote a video"
+check plan-for-sequence 0 'wrote .*plan.json' -- "$bin" plan "$work/seq/assembly.json" --camera "$work/ds/views.json" --out "$work/seqplan.json"
+check track-with-plan 0 '12 frames' -- "$bin" track "$work/seq" --out "$work/seqplanned" --plan "$work/seqplan.json" --no-video
+sed 's/"element": *"bolt_1"/"element": "no_such_part"/' "$work/seqplan.json" > "$work/badplan.json"
+check track-plan-unknown-element 2 'badplan.json: key .views\[[0-9]+\].serves\[[0-9]+\].element.*no_such_part' -- "$bin" track "$work/seq" --out "$work/seqbadplan" --plan "$work/badplan.json"
 check simulate-bad-occlude 2 'occlude.*FIRST:LAST' -- "$bin" simulate --sample 3 --orbit 1 --sequence 12 --occlude 3-5 --out "$work/seq2"
 mkdir -p "$work/badseq"
 cp "$work/ds/assembly.json" "$work/badseq/" && cp -r "$work/ds/meshes" "$work/badseq/"

@@ -78,4 +78,46 @@ else
   echo "skip history check: no sqlite3 shell"
 fi
 
+# The hand-held mode's report (issue 18): track a simulated sequence, open report.html,
+# and check that Chromium plays its overlay video (the page's own status line turns
+# "playable" on the video's loadeddata event), shows one row per element and one image
+# per inspected frame, and the tracking-quality plot.
+if ! "$bin" simulate --sample 3 --orbit 1 --sequence 30 --defect bolt_1:missing --out "$work/seq" > "$work/seqsim.out" 2>&1; then
+  fail "simulate --sequence"; cat "$work/seqsim.out"; exit 1
+fi
+if ! "$bin" track "$work/seq" --out "$work/track" > "$work/track.out" 2>&1; then
+  fail "track"; cat "$work/track.out"; exit 1
+fi
+video=$(ls "$work/track" | grep -E '^overlay\.(mp4|webm|avi)$' | head -1)
+[ "$video" = overlay.mp4 ] && pass "track wrote overlay.mp4" || fail "track wrote '$video', expected overlay.mp4"
+inspected=$(sed -nE 's/.* ([0-9]+) inspected;.*/\1/p' "$work/track.out")
+url="file://$work/track/report.html"
+timeout 120 "$chromium" "${flags[@]}" --user-data-dir="$work/profile3" --virtual-time-budget=10000 --dump-dom "$url" \
+  > "$work/track-dom.html" 2> "$work/track-dom.log"
+rc=$?
+if [ $rc -eq 0 ] && grep -q 'data-state="playable"' "$work/track-dom.html"; then
+  pass "Chromium plays the overlay video ($(grep -o 'playable: [0-9][^<]*' "$work/track-dom.html" | head -1))"
+else
+  fail "Chromium did not play the overlay video (exit $rc): $(grep -o 'id="video-status"[^<]*' "$work/track-dom.html")"
+fi
+rows=$(grep -o '<tr class="element"' "$work/track-dom.html" | wc -l)
+[ "$rows" -eq 8 ] && pass "the track report shows one row per element (8)" || fail "the track report shows $rows element rows, expected 8"
+frames=$(grep -o '<img class="frame"' "$work/track-dom.html" | wc -l)
+if [ -n "$inspected" ] && [ "$frames" -eq "$inspected" ] && [ "$frames" -gt 0 ]; then
+  pass "the track report shows each inspected frame ($frames)"
+else
+  fail "the track report shows $frames frames, $inspected inspected"
+fi
+grep -q '<svg class="quality"' "$work/track-dom.html" && pass "the track report plots the tracking quality" || fail "no quality plot"
+first=$(grep -o '<tr class="element">.*' "$work/track-dom.html" | head -1 | grep -oE 'badge (ok|nok|uninspectable)' | head -1)
+[ "$first" = "badge nok" ] && pass "the missing bolt's row comes first ($first)" || fail "the first row is '$first'"
+timeout 120 "$chromium" "${flags[@]}" --user-data-dir="$work/profile4" --window-size=1280,2000 \
+  --screenshot="$work/track-shot.png" "$url" > "$work/track-shot.log" 2>&1
+size=$(stat -c %s "$work/track-shot.png" 2> /dev/null || echo 0)
+if [ "$(head -c 4 "$work/track-shot.png" 2> /dev/null | od -An -c | tr -d ' ')" = "211PNG" ] && [ "$size" -gt 10000 ]; then
+  pass "the track report's screenshot is a PNG of $size bytes"
+else
+  fail "the track report's screenshot is not a non-trivial PNG ($size bytes)"
+fi
+
 finish

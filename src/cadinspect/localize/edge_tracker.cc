@@ -71,6 +71,7 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   frame.median_px = result.final_median_px;
   frame.inlier_share = result.edgelets > 0 ? static_cast<double>(result.inliers) / result.edgelets : 0.0;
   frame.note = result.stop_reason;
+  outline_.clear();
   if (result.refined) {
     // The outline's support at the refined pose, every part's visible edgelets pooled.
     int tested = 0, supported = 0;
@@ -82,7 +83,11 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
       const auto status = FilterEdgelets(*raycaster_, camera_, result.cam_from_world, static_cast<int>(p), projected,
                                          0.0, options_.filter);
       std::vector<std::uint8_t> use(projected.size());
-      for (std::size_t i = 0; i < use.size(); ++i) use[i] = status[i] == EdgeletStatus::kConsidered;
+      for (std::size_t i = 0; i < use.size(); ++i) {
+        use[i] = status[i] == EdgeletStatus::kConsidered;
+        if (use[i])
+          outline_.push_back({static_cast<int>(p), projected[i].pixel.cast<float>(), projected[i].normal.cast<float>()});
+      }
       const SupportCount count = CountSupport(levels.front(), projected, use, options_.evidence);
       tested += count.tested;
       supported += count.supported;

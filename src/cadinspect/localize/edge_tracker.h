@@ -9,6 +9,7 @@
 // pyramid until one is tracked again.
 #pragma once
 
+#include <Eigen/Core>
 #include <opencv2/core.hpp>
 
 #include <memory>
@@ -58,6 +59,13 @@ struct TrackedFrame {
   std::string note;            // the refinement's stop reason, and why lost
 };
 
+// A visible edgelet of the outline at a tracked pose, for drawing.
+struct OutlinePoint {
+  int part = -1;
+  Eigen::Vector2f pixel;
+  Eigen::Vector2f normal;  // unit image normal
+};
+
 class EdgeTracker {
  public:
   EdgeTracker(const Assembly& assembly, const Camera& camera, const Rigid3& first_cam_from_world,
@@ -65,6 +73,9 @@ class EdgeTracker {
   ~EdgeTracker();
   // The pose of the next frame (8-bit grey, the camera's size).
   TrackedFrame Track(const cv::Mat& grey, int index);
+  // The visible edgelets of every part at the last frame's refined pose (the ones its
+  // quality was counted on); empty when that frame's refinement failed.
+  const std::vector<OutlinePoint>& outline() const { return outline_; }
 
  private:
   const Assembly& assembly_;
@@ -75,6 +86,7 @@ class EdgeTracker {
   Rigid3 last_, before_last_;  // the last two good poses
   int good_ = 0;               // good poses so far (0, 1 or 2+)
   bool lost_ = false;
+  std::vector<OutlinePoint> outline_;
 };
 
 }  // namespace cadinspect

@@ -118,4 +118,23 @@ ViewSet ParsePlanViews(const JsonNode& root) {
 
 ViewSet ReadPlanViews(const std::filesystem::path& path) { return ParsePlanViews(JsonNode::Load(path)); }
 
+std::vector<PlanViewpoint> ParsePlanViewpoints(const JsonNode& root) {
+  const ViewSet set = ParsePlanViews(root);
+  std::vector<PlanViewpoint> viewpoints;
+  const JsonNode views = root["views"];
+  for (std::size_t i = 0; i < set.views.size(); ++i) {
+    PlanViewpoint viewpoint;
+    viewpoint.view = set.views[i];
+    const JsonNode serves = views.At(i)["serves"];
+    if (!serves.IsArray()) throw InputError(serves.file(), serves.key(), "expected an array of served elements");
+    for (std::size_t k = 0; k < serves.Size(); ++k) viewpoint.serves.push_back(serves.At(k)["element"].AsString());
+    viewpoints.push_back(std::move(viewpoint));
+  }
+  return viewpoints;
+}
+
+std::vector<PlanViewpoint> ReadPlanViewpoints(const std::filesystem::path& path) {
+  return ParsePlanViewpoints(JsonNode::Load(path));
+}
+
 }  // namespace cadinspect

@@ -20,4 +20,13 @@ Json PlanToJson(const PlanResult& plan, const PlanOptions& options);
 ViewSet ParsePlanViews(const JsonNode& root);
 ViewSet ReadPlanViews(const std::filesystem::path& path);
 
+// A planned view with the names of the elements it serves (views[].serves[].element).
+struct PlanViewpoint {
+  View view;
+  std::vector<std::string> serves;
+};
+// The same checks as ParsePlanViews, and each serves[] entry must name an element.
+std::vector<PlanViewpoint> ParsePlanViewpoints(const JsonNode& root);
+std::vector<PlanViewpoint> ReadPlanViewpoints(const std::filesystem::path& path);
+
 }  // namespace cadinspect

@@ -1,7 +1,9 @@
 #include "cadinspect/inspect/handheld/handheld.h"
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <numbers>
 
 #include "cadinspect/util/error.h"
 
@@ -10,8 +12,10 @@ namespace cadinspect {
 void HandheldOptions::Check() const {
   tracker.Check();
   inspection.Check();
+  guidance.Check();
   if (inspect_every < 1) throw InputError("<options>", "inspect_every", "expected >= 1");
   if (!(min_quality >= 0 && min_quality <= 1)) throw InputError("<options>", "min_quality", "expected 0..1");
+  if (!(key_frame_deg >= 0 && key_frame_deg < 90)) throw InputError("<options>", "key_frame_deg", "expected 0..90 deg");
 }
 
 std::string FrameViewId(int index) {
@@ -20,32 +24,150 @@ std::string FrameViewId(int index) {
   return id;
 }
 
+std::string LiveStateName(Decision decision) {
+  return decision == Decision::kUninspectable ? "undecided" : ToString(decision);
+}
+
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point since) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - since).count();
+}
+
+}  // namespace
+
+HandheldSession::HandheldSession(const Assembly& assembly, const Camera& camera, const Rigid3& first_cam_from_world,
+                                 const HandheldOptions& options, std::vector<Viewpoint> viewpoints)
+    : assembly_(assembly),
+      camera_(camera),
+      options_((options.Check(), options)),
+      tracker_(assembly, camera, first_cam_from_world, options.tracker),
+      inspector_(assembly, options.inspection),
+      guide_(std::move(viewpoints), options.guidance),
+      centre_in_world_(assembly.WorldBoundingBox().center()) {
+  for (int part : assembly_.InspectedPartIndices()) {
+    ElementResult element;
+    element.name = assembly_.parts[static_cast<std::size_t>(part)].name;
+    element.part = part;
+    result_.inspection.elements.push_back(element);
+  }
+  result_.element_frames.resize(result_.inspection.elements.size());
+}
+
+HandheldSession::~HandheldSession() = default;
+
+bool HandheldSession::IsKeyFrame(const Rigid3& cam_from_world) const {
+  const Eigen::Vector3d direction = (cam_from_world.Inverse().translation() - centre_in_world_).normalized();
+  const double min_cos = std::cos(options_.key_frame_deg * std::numbers::pi / 180);
+  for (const Eigen::Vector3d& d : directions_)
+    if (d.dot(direction) > min_cos) return false;
+  return true;
+}
+
+std::vector<ElementLive> HandheldSession::LiveStates() const {
+  const AssemblyInspectionOptions& o = options_.inspection;
+  const double units = UnitsPerEdgelet(o.edgelet_spacing_px, o.evidence);
+  const double tests = static_cast<double>(std::max<std::size_t>(1, result_.inspection.elements.size())) *
+                       static_cast<double>(std::max<std::size_t>(1, states_.size()));
+  std::vector<ElementLive> live;
+  for (const ElementResult& element : result_.inspection.elements) {
+    ElementLive e;
+    e.part = element.part;
+    e.name = element.name;
+    SupportCount support, absence;
+    double chance = 0, absence_chance = 0;
+    for (const ElementView& view : element.views) {
+      absence.tested += view.absence.tested;
+      absence.supported += view.absence.supported;
+      absence_chance += view.absence.chance * view.absence.tested;
+      if (view.decision == Decision::kUninspectable) continue;
+      ++e.frames;
+      support.tested += view.support.tested;
+      support.supported += view.support.supported;
+      chance += view.support.chance * view.support.tested;
+    }
+    support.chance = support.tested > 0 ? chance / support.tested : 1.0;
+    absence.chance = absence.tested > 0 ? absence_chance / absence.tested : 1.0;
+    e.support_share = ShareBeyondChance(support);
+    const bool absent = absence.tested > 0 &&
+                        Log10Nfa(absence.tested, absence.supported, absence.chance, units, tests) < o.log10_nfa &&
+                        ShareBeyondChance(absence) >= o.min_absence_share;
+    const bool significant =
+        support.tested > 0 && Log10Nfa(support.tested, support.supported, support.chance, units, tests) < o.log10_nfa;
+    // At chance level where an outline supported at the minimum share would have been
+    // significant (the final rule's test for a missing element).
+    const double expected = support.tested * (support.chance + o.min_support_share * (1 - support.chance));
+    const bool unseen = support.tested > 0 && !significant &&
+                        Log10Nfa(support.tested, expected, support.chance, units, tests) < o.log10_nfa;
+    if (absent) {
+      e.decision = Decision::kNok;
+      e.reason = "missing";
+    } else if (unseen) {
+      e.decision = Decision::kNok;
+      e.reason = "not at its place";
+    } else if (significant && e.support_share >= std::max(o.min_support_share, o.search_below_share)) {
+      e.decision = Decision::kOk;
+    }
+    live.push_back(std::move(e));
+  }
+  return live;
+}
+
+FrameUpdate HandheldSession::Feed(const cv::Mat& grey, int index) {
+  const auto start = std::chrono::steady_clock::now();
+  FrameUpdate update;
+  update.frame = tracker_.Track(grey, index);
+  result_.tracking_seconds += Seconds(start);
+  const TrackedFrame& frame = update.frame;
+  if (frame.state == TrackState::kTracked) guide_.Visit(frame.cam_from_world);
+  if (frame.state == TrackState::kTracked && frame.quality >= options_.min_quality &&
+      index - last_inspected_ >= options_.inspect_every && IsKeyFrame(frame.cam_from_world)) {
+    const auto view_start = std::chrono::steady_clock::now();
+    ViewInspection inspection;
+    ViewState state;
+    std::vector<ElementView> views =
+        inspector_.InspectView(FrameViewId(index), grey, camera_, frame.cam_from_world, &inspection, &state);
+    for (std::size_t e = 0; e < views.size(); ++e) {
+      if (views[e].decision != Decision::kUninspectable) result_.element_frames[e].push_back(index);
+      result_.inspection.elements[e].views.push_back(std::move(views[e]));
+    }
+    result_.inspection.views.push_back(inspection);
+    states_.push_back(std::move(state));
+    directions_.push_back((frame.cam_from_world.Inverse().translation() - centre_in_world_).normalized());
+    result_.inspected_frames.push_back(index);
+    last_inspected_ = index;
+    update.inspected = true;
+    result_.view_seconds += Seconds(view_start);
+  }
+  update.elements = LiveStates();
+  std::vector<int> needed;
+  for (const ElementLive& e : update.elements)
+    if (e.decision == Decision::kUninspectable) needed.push_back(e.part);
+  update.guidance = guide_.Next(frame.cam_from_world, needed);
+  result_.frames.push_back(frame);
+  update.seconds = Seconds(start);
+  return update;
+}
+
+HandheldResult HandheldSession::Finish(const std::string& name) {
+  const auto start = std::chrono::steady_clock::now();
+  result_.inspection.dataset = name;
+  inspector_.DecideElements(&result_.inspection, states_);
+  result_.decision_seconds = Seconds(start);
+  return result_;
+}
+
 HandheldResult TrackAndInspect(const Sequence& sequence, const HandheldOptions& options,
                                const std::function<void(int, int)>& progress) {
-  options.Check();
-  HandheldResult result;
-  EdgeTracker tracker(sequence.assembly, sequence.camera, sequence.first_cam_from_world, options.tracker);
+  HandheldSession session(sequence.assembly, sequence.camera, sequence.first_cam_from_world, options);
   FrameReader reader(sequence);
-  std::vector<ViewInput> inputs;
   cv::Mat grey;
-  int index = 0;
-  const auto start = std::chrono::steady_clock::now();
+  int index = 0, done = 0;
   while (reader.Next(&grey, &index)) {
-    TrackedFrame frame = tracker.Track(grey, index);
-    if (frame.state == TrackState::kTracked && frame.quality >= options.min_quality &&
-        index % options.inspect_every == 0) {
-      inputs.push_back({FrameViewId(index), grey.clone(), sequence.camera, frame.cam_from_world});
-      result.inspected_frames.push_back(index);
-    }
-    result.frames.push_back(std::move(frame));
-    if (progress) progress(static_cast<int>(result.frames.size()), reader.count());
+    session.Feed(grey, index);
+    if (progress) progress(++done, reader.count());
   }
-  const auto tracked = std::chrono::steady_clock::now();
-  result.tracking_seconds = std::chrono::duration<double>(tracked - start).count();
-  const AssemblyInspector inspector(sequence.assembly, options.inspection);
-  result.inspection = inspector.InspectImages(sequence.name, inputs);
-  result.inspection_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - tracked).count();
-  return result;
+  return session.Finish(sequence.name);
 }
 
 }  // namespace cadinspect

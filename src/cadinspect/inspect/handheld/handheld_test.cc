@@ -6,6 +6,10 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <map>
+#include <numbers>
+#include <set>
 
 #include "cadinspect/sim/sample_models.h"
 #include "cadinspect/sim/sequence_sim.h"
@@ -30,12 +34,31 @@ TEST(HandheldTest, TheRealCubeSequenceIsTrackedAndItsPresentPartsAreOk) {
   });
   ASSERT_EQ(result.frames.size(), 100u);
   for (const TrackedFrame& frame : result.frames) EXPECT_EQ(frame.state, TrackState::kTracked) << frame.index;
-  EXPECT_EQ(result.inspected_frames.size(), 20u);
+  // Key frames: at least inspect_every frames and key_frame_deg of viewing direction apart.
+  ASSERT_GE(result.inspected_frames.size(), 3u);
+  EXPECT_EQ(result.inspected_frames.front(), 0);
+  const Eigen::Vector3d centre = sequence.assembly.WorldBoundingBox().center();
+  auto direction = [&](int index) {
+    return (result.frames[static_cast<std::size_t>(index)].cam_from_world.Inverse().translation() - centre).normalized();
+  };
+  for (std::size_t a = 0; a < result.inspected_frames.size(); ++a) {
+    if (a > 0) {
+      EXPECT_GE(result.inspected_frames[a] - result.inspected_frames[a - 1], options.inspect_every);
+    }
+    for (std::size_t b = 0; b < a; ++b) {
+      const double cos = direction(result.inspected_frames[a]).dot(direction(result.inspected_frames[b]));
+      EXPECT_LE(cos, std::cos(options.key_frame_deg * std::numbers::pi / 180))
+          << result.inspected_frames[a] << " and " << result.inspected_frames[b];
+    }
+  }
   ASSERT_EQ(result.inspection.elements.size(), 2u);
-  for (const ElementResult& element : result.inspection.elements) {
+  ASSERT_EQ(result.element_frames.size(), 2u);
+  for (std::size_t e = 0; e < result.inspection.elements.size(); ++e) {
+    const ElementResult& element = result.inspection.elements[e];
     EXPECT_EQ(sequence.truth->parts.at(element.name).state, PartState::kPresent);
     EXPECT_EQ(element.decision, Decision::kOk) << element.name << ": " << element.reason << " " << element.explanation;
-    EXPECT_EQ(element.views.size(), 20u);
+    EXPECT_EQ(element.views.size(), result.inspected_frames.size());
+    EXPECT_EQ(result.element_frames[e], result.inspected_frames) << element.name << " is seen in every key frame";
   }
 }
 
@@ -83,8 +106,40 @@ TEST(HandheldTest, ASimulatedSequenceIsTrackedWithinAPixelAndItsDefectsFound) {
   SequenceReadOptions read;
   read.read_truth = true;
   const Sequence sequence = ReadSequence(dir.path() / "seq", read);
-  const HandheldResult result = TrackAndInspect(sequence, {});
+  // Frame by frame through a session, with the planner's candidates for guidance.
+  const Raycaster raycaster(sequence.assembly);
+  HandheldSession session(sequence.assembly, sequence.camera, sequence.first_cam_from_world, {},
+                          CandidateViewpoints(sequence.assembly, raycaster, sequence.camera));
+  FrameReader reader(sequence);
+  cv::Mat grey;
+  int index = 0;
+  std::map<std::string, Decision> first_live;  // each element's first decided live state
+  int guided_frames = 0;
+  while (reader.Next(&grey, &index)) {
+    const FrameUpdate update = session.Feed(grey, index);
+    std::set<int> undecided;
+    for (const ElementLive& e : update.elements) {
+      if (e.decision == Decision::kUninspectable) undecided.insert(e.part);
+      else first_live.emplace(e.name, e.decision);
+    }
+    // Guidance for exactly the undecided elements (each has accessible candidates).
+    std::set<int> guided;
+    for (const Guidance& g : update.guidance) guided.insert(g.element);
+    EXPECT_EQ(guided, undecided) << "frame " << index;
+    guided_frames += !update.guidance.empty();
+  }
+  const HandheldResult result = session.Finish(sequence.name);
   ASSERT_EQ(result.frames.size(), static_cast<std::size_t>(path.frames));
+  // Live: the missing element is called nok before the end, no conform element is.
+  EXPECT_EQ(first_live.count(missing), 1u);
+  if (first_live.count(missing)) {
+    EXPECT_EQ(first_live.at(missing), Decision::kNok);
+  }
+  for (const auto& [name, decision] : first_live)
+    if (sequence.truth->parts.at(name).state == PartState::kPresent) {
+      EXPECT_EQ(decision, Decision::kOk) << name;
+    }
+  EXPECT_GT(guided_frames, 0);
   double worst = 0;
   int lost = 0;
   for (const TrackedFrame& frame : result.frames) {
