@@ -83,6 +83,8 @@ Action RegisterTrack(CLI::App& app) {
       ->capture_default_str();
   app.add_option("--track-levels", o->handheld.tracker.refine.pyramid_levels,
                  "edge pyramid levels of the frame-to-frame refinement")->capture_default_str();
+  app.add_option("--track-iterations", o->handheld.tracker.refine.max_iterations,
+                 "Gauss-Newton iterations of the refinement at full resolution")->capture_default_str();
   app.add_option("--lost-inliers", o->handheld.tracker.min_inlier_share,
                  "inlier share below which a frame is lost")->capture_default_str();
   app.add_option("--lost-support", o->handheld.tracker.min_support_share,
@@ -117,7 +119,8 @@ Action RegisterTrack(CLI::App& app) {
     while (reader.Next(&grey, &index)) {
       const FrameUpdate update = session.Feed(grey, index);
       if (update.inspected) inspected_images.emplace_back(index, grey.clone());
-      if (video) video->Write(DrawHandheldFrame(grey, sequence.assembly, session.tracker().outline(), update));
+      if (video) video->Write(DrawHandheldFrame(grey, sequence.assembly, session.tracker().outline(), update,
+                                                 session.tracker().outline_stride()));
       ++done;
       if (o->live) {
         std::cout << LiveJson(update, sequence.assembly).dump() << "\n" << std::flush;

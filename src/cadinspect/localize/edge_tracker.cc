@@ -24,6 +24,7 @@ void TrackerOptions::Check() const {
   if (!(max_median_px > 0)) throw InputError("<options>", "max_median_px", "expected > 0 px");
   if (!(min_support_share >= 0 && min_support_share <= 1))
     throw InputError("<options>", "min_support_share", "expected 0..1");
+  if (quality_max_edgelets < 0) throw InputError("<options>", "quality_max_edgelets", "expected >= 0 (0: all)");
 }
 
 std::string ToString(TrackState state) { return state == TrackState::kTracked ? "tracked" : "lost"; }
@@ -73,12 +74,23 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   frame.note = result.stop_reason;
   outline_.clear();
   if (result.refined) {
-    // The outline's support at the refined pose, every part's visible edgelets pooled.
+    // The outline's support at the refined pose, every part's visible edgelets pooled,
+    // thinned evenly: a share needs no more (and each costs a ray and 1 + 2 x shifts +
+    // turns searches).
+    std::size_t total = 0;
+    for (const auto& e : part_edgelets) total += e.size();
+    outline_stride_ = 1;
+    if (options_.quality_max_edgelets > 0 && total > static_cast<std::size_t>(options_.quality_max_edgelets))
+      outline_stride_ = static_cast<int>((total + options_.quality_max_edgelets - 1) / options_.quality_max_edgelets);
     int tested = 0, supported = 0;
     double chance = 0;
+    std::vector<Edgelet> thinned;
     for (std::size_t p = 0; p < assembly_.parts.size(); ++p) {
       const Part& part = assembly_.parts[p];
-      const auto projected = ProjectEdgelets(part_edgelets[p], part.world_from_part, camera_, result.cam_from_world,
+      thinned.clear();
+      for (std::size_t i = 0; i < part_edgelets[p].size(); i += static_cast<std::size_t>(outline_stride_))
+        thinned.push_back(part_edgelets[p][i]);
+      const auto projected = ProjectEdgelets(thinned, part.world_from_part, camera_, result.cam_from_world,
                                              options_.filter);
       const auto status = FilterEdgelets(*raycaster_, camera_, result.cam_from_world, static_cast<int>(p), projected,
                                          0.0, options_.filter);

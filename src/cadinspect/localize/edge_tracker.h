@@ -37,6 +37,7 @@ struct TrackerOptions {
   // inlier share alone follows the robust scale, and a pose locked on wrong edges keeps it.
   double min_support_share = 0.25;
   double max_median_px = 3.0;           // final median edge distance above this: lost
+  int quality_max_edgelets = 1500;      // the quality is counted on at most this many visible edgelets, evenly thinned (0: all)
   EvidenceOptions evidence;
   ViewEdgeletOptions view_edgelets;
   FilterOptions filter;
@@ -76,6 +77,7 @@ class EdgeTracker {
   // The visible edgelets of every part at the last frame's refined pose (the ones its
   // quality was counted on); empty when that frame's refinement failed.
   const std::vector<OutlinePoint>& outline() const { return outline_; }
+  int outline_stride() const { return outline_stride_; }  // one edgelet in this many of each part's is in outline()
 
  private:
   const Assembly& assembly_;
@@ -87,6 +89,7 @@ class EdgeTracker {
   int good_ = 0;               // good poses so far (0, 1 or 2+)
   bool lost_ = false;
   std::vector<OutlinePoint> outline_;
+  int outline_stride_ = 1;
 };
 
 }  // namespace cadinspect

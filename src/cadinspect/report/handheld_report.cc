@@ -96,7 +96,7 @@ std::string QualityPlot(const HandheldResult& result) {
 }  // namespace
 
 cv::Mat DrawHandheldFrame(const cv::Mat& grey, const Assembly& assembly, const std::vector<OutlinePoint>& outline,
-                          const FrameUpdate& update) {
+                          const FrameUpdate& update, int stride) {
   cv::Mat colour;
   cv::cvtColor(grey, colour, cv::COLOR_GRAY2BGR);
   const double scale = std::max(1.0, colour.cols / 640.0);
@@ -106,7 +106,7 @@ cv::Mat DrawHandheldFrame(const cv::Mat& grey, const Assembly& assembly, const s
       part_colour[static_cast<std::size_t>(e.part)] = StateColour(e.decision);
   const int thickness = std::max(1, static_cast<int>(std::lround(scale)));
   if (update.frame.state == TrackState::kTracked) {
-    const double half = 1.5 * scale;  // each edgelet as a short stroke along its edge
+    const double half = std::max(1.5 * scale, 1.1 * stride);  // each edgelet as a short stroke along its edge
     for (const OutlinePoint& p : outline) {
       if (p.part < 0 || static_cast<std::size_t>(p.part) >= part_colour.size()) continue;
       const cv::Point2d along(-p.normal.y() * half, p.normal.x() * half);

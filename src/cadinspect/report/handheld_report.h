@@ -19,9 +19,10 @@ namespace cadinspect {
 
 // A colour copy of `grey` with the frame's overlay: `outline` (EdgeTracker::outline() of
 // this frame) in each part's colour by `elements`' states, the state and quality, and the
-// first of `guidance` as an arrow with its distance and turn.
+// first of `guidance` as an arrow with its distance and turn. `stride`: the outline holds
+// one edgelet in this many (EdgeTracker::outline_stride()), drawn as strokes that long.
 cv::Mat DrawHandheldFrame(const cv::Mat& grey, const Assembly& assembly, const std::vector<OutlinePoint>& outline,
-                          const FrameUpdate& update);
+                          const FrameUpdate& update, int stride = 1);
 
 // One inspected frame for the report: its image with the evidence drawn.
 struct HandheldKeyFrame {

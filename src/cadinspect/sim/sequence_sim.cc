@@ -49,6 +49,7 @@ void HandheldPathOptions::Check() const {
   if (frames < 2) throw InputError("<options>", "frames", "expected at least 2 frames");
   if (!(fps > 0)) throw InputError("<options>", "fps", "expected > 0");
   if (!(speed_deg_s >= 0 && speed_deg_s <= 360)) throw InputError("<options>", "speed_deg_s", "expected 0..360 degrees a second");
+  if (!(wave_period_s > 0)) throw InputError("<options>", "wave_period_s", "expected > 0 s");
   if (!(fill > 0 && fill <= 1)) throw InputError("<options>", "fill", "expected 0 < fill <= 1");
   if (!(shake_mm >= 0 && shake_deg >= 0)) throw InputError("<options>", "shake_mm", "expected >= 0");
   if (!(exposure >= 0 && exposure <= 1)) throw InputError("<options>", "exposure", "expected 0..1 of the frame interval");
@@ -71,10 +72,10 @@ SimulatedSequence SimulateSequence(const Assembly& nominal, const TrueScene& sce
   const Tremor tremor(path.seed);
   // The pose at a (fractional) frame time.
   auto pose_at = [&](double t) {
-    const double u = t / (path.frames - 1);
-    const double azimuth = (path.azimuth_deg + path.speed_deg_s * t / path.fps) * kDegree;
-    const double elevation = (path.elevation_deg + 6 * std::sin(2 * std::numbers::pi * u)) * kDegree;
     const double seconds = t / path.fps;
+    const double azimuth = (path.azimuth_deg + path.speed_deg_s * seconds) * kDegree;
+    const double elevation =
+        (path.elevation_deg + 6 * std::sin(2 * std::numbers::pi * seconds / path.wave_period_s)) * kDegree;
     const Eigen::Vector3d shake(tremor.At(0, seconds), tremor.At(1, seconds), tremor.At(2, seconds));
     const Eigen::Vector3d eye = centre + distance * Eigen::Vector3d(std::cos(elevation) * std::cos(azimuth),
                                                                     std::cos(elevation) * std::sin(azimuth),

@@ -24,7 +24,8 @@ struct HandheldPathOptions {
   double fps = 30;
   double speed_deg_s = 8;       // azimuth swept per second (80 degrees over 300 frames at 30 fps)
   double azimuth_deg = 20;      // where it starts
-  double elevation_deg = 50;    // mean elevation, with a slow wave of +-6 degrees
+  double elevation_deg = 50;    // mean elevation, with a slow wave of +-6 degrees ...
+  double wave_period_s = 10;    // ... of this period (a hand's pace, whatever the sequence's length)
   double fill = 0.8;            // share of the image's smaller side the assembly's bounding sphere fills
   double shake_mm = 0.8;        // hand tremor: smooth random translation, RMS per axis
   double shake_deg = 0.25;      // and rotation
