@@ -45,6 +45,31 @@ target_link_libraries(lens_bench PRIVATE cadinspect_lens)
 target_compile_definitions(lens_bench PRIVATE CADINSPECT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 
 # Hand-held mode per frame: the real cube sequence and a simulated 1920x1080 one
-# (docs/BENCHMARKS.md, docs/HANDHELD.md).
+# (docs/BENCHMARKS.md, docs/HANDHELD.md). With ViSP (Debian's libvisp-dev, an optional
+# peer: scripts/setup-deps.sh --bench) it also runs ViSP's vpMbEdgeTracker on the real
+# sequence; without it the bench says so and runs without the peer.
 add_executable(track_bench track_bench.cc)
 target_link_libraries(track_bench PRIVATE cadinspect_inspect_handheld cadinspect_sim)
+# Found inside a function: VISPConfig.cmake sets CMAKE_CXX_STANDARD to 17 and adds
+# -fopenmp and -fPIC to CMAKE_CXX_FLAGS, which would otherwise hold for every bench here.
+# Its imported targets (visp_mbt, ...) are directory-scoped and remain visible.
+function(cadinspect_find_visp)
+  find_package(VISP QUIET COMPONENTS visp_core visp_me visp_mbt)
+  set(CADINSPECT_VISP_FOUND ${VISP_FOUND} PARENT_SCOPE)
+  set(CADINSPECT_VISP_VERSION "${VISP_VERSION}" PARENT_SCOPE)
+  set(CADINSPECT_VISP_LIBRARIES "${VISP_LIBRARIES}" PARENT_SCOPE)
+  set(CADINSPECT_VISP_INCLUDE_DIRS "${VISP_INCLUDE_DIRS}" PARENT_SCOPE)
+endfunction()
+cadinspect_find_visp()
+if(CADINSPECT_VISP_FOUND)
+  message(STATUS "track_bench: ViSP ${CADINSPECT_VISP_VERSION} found, vpMbEdgeTracker peer on")
+  # ViSP 3.5's headers do not compile as C++20: the peer is its own C++17 library.
+  add_library(track_bench_visp STATIC track_bench_visp.cc)
+  set_target_properties(track_bench_visp PROPERTIES CXX_STANDARD 17)
+  target_include_directories(track_bench_visp SYSTEM PRIVATE ${CADINSPECT_VISP_INCLUDE_DIRS})
+  target_link_libraries(track_bench_visp PUBLIC opencv_core PRIVATE ${CADINSPECT_VISP_LIBRARIES})
+  target_compile_definitions(track_bench PRIVATE CADINSPECT_HAVE_VISP)
+  target_link_libraries(track_bench PRIVATE track_bench_visp)
+else()
+  message(STATUS "track_bench: ViSP not found (libvisp-dev), no vpMbEdgeTracker peer")
+endif()

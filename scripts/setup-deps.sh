@@ -2,7 +2,7 @@
 # Installs the Debian 12 packages cadinspect needs. Skips what is installed; runs
 # apt-get update once, only when something must be installed.
 #   scripts/setup-deps.sh            build and test dependencies
-#   scripts/setup-deps.sh --bench    also the peers of the benchmarks (Open3D, SciPy)
+#   scripts/setup-deps.sh --bench    also the peers of the benchmarks (Open3D, SciPy, ViSP)
 #   scripts/setup-deps.sh --fuzz     also clang and libFuzzer
 set -euo pipefail
 
@@ -18,7 +18,9 @@ packages=(
 )
 for arg in "$@"; do
   case "$arg" in
-    --bench) packages+=(python3 python3-numpy python3-open3d python3-scipy) ;;
+    # libvisp-dev: ViSP's model-based tracker, track_bench's peer; ViSP's CMake package
+    # comes only with the whole libvisp-dev (every module), not with libvisp-mbt-dev
+    --bench) packages+=(python3 python3-numpy python3-open3d python3-scipy libvisp-dev) ;;
     --fuzz) packages+=(clang libclang-rt-dev) ;;
     *) echo "setup-deps.sh: unknown option $arg" >&2; exit 2 ;;
   esac
