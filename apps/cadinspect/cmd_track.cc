@@ -85,6 +85,14 @@ Action RegisterTrack(CLI::App& app) {
                  "edge pyramid levels of the frame-to-frame refinement")->capture_default_str();
   app.add_option("--track-iterations", o->handheld.tracker.refine.max_iterations,
                  "Gauss-Newton iterations of the refinement at full resolution")->capture_default_str();
+  app.add_flag("!--no-point-prediction", o->handheld.tracker.point_prediction,
+               "predict each frame from the constant velocity alone (no KLT points between frames)");
+  app.add_option("--point-apart-px", o->handheld.tracker.point_apart_px,
+                 "the points' start is refined too when it is this far from the motion's (px)")->capture_default_str();
+  app.add_option("--point-margin", o->handheld.tracker.point_quality_margin,
+                 "... and wins when its outline's support share is higher by this")->capture_default_str();
+  app.add_option("--point-redetect", o->handheld.tracker.point_redetect_frames,
+                 "corners are detected afresh every this many frames")->capture_default_str();
   app.add_option("--lost-inliers", o->handheld.tracker.min_inlier_share,
                  "inlier share below which a frame is lost")->capture_default_str();
   app.add_option("--lost-support", o->handheld.tracker.min_support_share,
@@ -150,6 +158,7 @@ Action RegisterTrack(CLI::App& app) {
                         {"median_edge_distance_px", f.median_px},
                         {"edgelets", f.edgelets},
                         {"state", ToString(f.state)},
+                        {"prediction", f.prediction},
                         {"note", f.note}});
     }
     WriteJsonFile(out / "poses.json", {{"format", "cadinspect.track/1"},

@@ -20,7 +20,7 @@ cadinspect_module(io DEPS cadinspect_render opencv_imgcodecs opencv_videoio open
 cadinspect_module(sim DEPS cadinspect_io)
 cadinspect_module(compare DEPS cadinspect_render opencv_imgproc TEST_DEPS cadinspect_sim)
 cadinspect_module(plan DEPS cadinspect_compare cadinspect_io GLPK::glpk TBB::tbb TEST_DEPS cadinspect_sim)
-cadinspect_module(localize DEPS cadinspect_compare opencv_features2d opencv_calib3d PCL::pcl TEST_DEPS cadinspect_sim)
+cadinspect_module(localize DEPS cadinspect_compare opencv_features2d opencv_calib3d opencv_video PCL::pcl TEST_DEPS cadinspect_sim)
 cadinspect_module(inspect_assembly FOLDER inspect/assembly DEPS cadinspect_localize cadinspect_io TEST_DEPS cadinspect_sim cadinspect_plan cadinspect_eval)
 cadinspect_module(inspect_pores FOLDER inspect/pores DEPS cadinspect_localize cadinspect_plan cadinspect_sim opencv_imgproc TEST_DEPS cadinspect_sim)
 cadinspect_module(locate DEPS cadinspect_localize cadinspect_sim)

@@ -31,6 +31,17 @@ struct TrackerOptions {
   PoseRefinementOptions refine = DefaultRefinement();  // per frame
   int recovery_pyramid_levels = 4;      // levels while recovering from a lost frame
   bool constant_velocity = true;        // predict from the previous two poses
+  // Points between frames: corners of the last tracked frame on the CAD's surface (ray
+  // cast at its pose), followed into this frame by pyramidal Lucas-Kanade, give a pose by
+  // RANSAC PnP from the constant-velocity prediction; the edges then refine it.
+  bool point_prediction = true;
+  int max_points = 300;                 // corners detected in the last frame
+  int min_points = 15;                  // fewer PnP inliers: the constant-velocity prediction stands
+  double point_ransac_px = 2.0;         // PnP RANSAC reprojection threshold
+  int point_max_width_px = 960;         // points are found on the first pyramid level at most this wide
+  double point_quality_margin = 0.03;   // the points' start wins when its outline's support share beats the motion's by this ...
+  double point_apart_px = 10.0;         // ... and is tried when the two starts are this far apart (the assembly's box corners) or the motion's start was lost
+  int point_redetect_frames = 1;        // corners are detected afresh this often (and when half the tracks detected are gone)
   double min_inlier_share = 0.3;        // inliers / visible edgelets below this: lost
   // The share of the visible outline supported beyond chance at the refined pose (the
   // inspection's a contrario support, compare/gradient_evidence) below this: lost. The
@@ -51,6 +62,7 @@ std::string ToString(TrackState state);  // "tracked", "lost"
 
 struct TrackedFrame {
   int index = 0;
+  std::string prediction;      // "constant velocity", "last pose" or "points (N inliers)"
   Rigid3 cam_from_world;       // refined when tracked; the prediction when lost
   TrackState state = TrackState::kLost;
   double quality = 0;          // share of the visible outline supported beyond chance (0..1)
@@ -87,7 +99,27 @@ class EdgeTracker {
   std::vector<std::shared_ptr<const EdgeletModel>> models_;
   Rigid3 last_, before_last_;  // the last two good poses
   int good_ = 0;               // good poses so far (0, 1 or 2+)
+  // Points between frames: the tracks (their pixels in `previous_`, the last tracked
+  // frame at the points' pyramid level, and their world points on the CAD's surface)
+  // followed into `current`; the pose they give by RANSAC PnP from `guess`. False when
+  // there are too few. `followed` receives the tracks that survived, for the next frame.
+  struct PointTracks {
+    std::vector<cv::Point2f> pixels;
+    std::vector<cv::Point3d> points;
+    int age = 0;       // frames since they were detected
+    int detected = 0;  // how many were detected
+    std::vector<cv::Mat> pyramid;  // of the frame they were followed into
+  };
+  bool PredictFromPoints(const cv::Mat& current, const Rigid3& guess, Rigid3* predicted, int* inliers, int index,
+                         PointTracks* followed) const;
+  PointTracks DetectPoints() const;  // corners of `previous_` on the CAD's surface at `last_`
+  cv::Mat PointLevel(const cv::Mat& grey) const;  // grey at the points' pyramid level
+
   bool lost_ = false;
+  cv::Mat previous_;
+  std::vector<cv::Mat> previous_pyramid_;  // Lucas-Kanade's pyramid of previous_ (empty: build it)
+  int point_level_ = -1;       // -1: not chosen yet
+  PointTracks tracks_;
   std::vector<OutlinePoint> outline_;
   int outline_stride_ = 1;
 };

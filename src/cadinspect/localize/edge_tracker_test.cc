@@ -13,6 +13,8 @@
 #include <algorithm>
 
 #include "cadinspect/io/sequence.h"
+#include "cadinspect/sim/sample_models.h"
+#include "cadinspect/sim/sequence_sim.h"
 #include "cadinspect/sim/station.h"
 #include "cadinspect/testing/testing.h"
 
@@ -60,6 +62,45 @@ TEST(EdgeTrackerTest, FollowsTheRealCubeSequenceWithinTheReference) {
   EXPECT_LE(worst, 2.5) << "at frame " << worst_frame << "; median " << median;
   // Our own trajectory is smooth: no frame jumps off it.
   EXPECT_LT(max_jump, 1.5) << "at frame " << jump_frame;
+}
+
+// Fast motion (60 degrees a second around the sample assembly, with the hand's tremor
+// and motion blur, 1280 x 960): the constant-velocity prediction alone locks onto wrong
+// edges (the assembly's many parallel edges), many pixels off while its frames pass as
+// tracked; the points followed between frames start the refinement near enough, and
+// the poses stay within 3 px of the exact ones.
+TEST(EdgeTrackerTest, PointsBetweenFramesCarryItThroughFastMotion) {
+  SampleAssemblyOptions sample;
+  sample.seed = 3;
+  const Assembly nominal = MakeSampleAssembly(sample);
+  const TrueScene scene = MakeTrueScene(nominal, {});
+  const Camera camera = DefaultInspectionCamera();
+  HandheldPathOptions path;
+  path.frames = 60;
+  path.speed_deg_s = 60;
+  const SimulatedSequence simulated = SimulateSequence(nominal, scene, camera, path, {});
+  auto worst_error = [&](bool points, int* lost, int* from_points) {
+    TrackerOptions options;
+    options.point_prediction = points;
+    EdgeTracker tracker(nominal, camera, simulated.cam_from_world[0], options);
+    double worst = 0;
+    *lost = *from_points = 0;
+    for (int k = 0; k < path.frames; ++k) {
+      const TrackedFrame frame = tracker.Track(simulated.frames[static_cast<std::size_t>(k)], k);
+      *lost += frame.state == TrackState::kLost;
+      *from_points += frame.prediction.rfind("points", 0) == 0;
+      worst = std::max(worst, ReprojectionErrorPx(nominal, camera, frame.cam_from_world,
+                                                  simulated.cam_from_world[static_cast<std::size_t>(k)]));
+    }
+    return worst;
+  };
+  int lost = 0, from_points = 0;
+  const double with_points = worst_error(true, &lost, &from_points);
+  EXPECT_EQ(lost, 0);
+  EXPECT_GT(from_points, 0) << "the points' start never won";
+  EXPECT_LE(with_points, 3.0);
+  const double motion_only = worst_error(false, &lost, &from_points);
+  EXPECT_GT(motion_only, 2 * with_points) << "the motion's prediction alone was as good: the test shows nothing";
 }
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "cadinspect/localize/hand_eye.h"
 
+
 #include <tbb/parallel_for.h>
 
 #include <opencv2/calib3d.hpp>
@@ -9,6 +10,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "cadinspect/localize/opencv_pose.h"
 #include "cadinspect/sim/random.h"  // header only: seeded, platform-independent numbers
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
@@ -18,15 +20,6 @@ namespace cadinspect {
 namespace {
 
 constexpr double kDegToRad = std::numbers::pi / 180.0;
-
-cv::Mat CameraMatrix(const Camera& camera) {
-  return (cv::Mat_<double>(3, 3) << camera.fx(), 0, camera.cx(), 0, camera.fy(), camera.cy(), 0, 0, 1);
-}
-
-cv::Mat DistortionCoefficients(const Camera& camera) {
-  const auto& d = camera.distortion();
-  return (cv::Mat_<double>(1, 5) << d[0], d[1], d[2], d[3], d[4]);
-}
 
 cv::Mat ToCvMatrix(const Eigen::Matrix3d& m) {
   cv::Mat out(3, 3, CV_64F);

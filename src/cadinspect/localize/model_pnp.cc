@@ -1,6 +1,8 @@
 #include "cadinspect/localize/model_pnp.h"
 
+
 #include "cadinspect/localize/image_features.h"
+#include "cadinspect/localize/opencv_pose.h"
 
 #include <opencv2/calib3d.hpp>
 #include <opencv2/features2d.hpp>
@@ -196,24 +198,6 @@ Eigen::Vector3d CameraCentre(const Rigid3& cam_from_world) {
   return -(cam_from_world.rotation().transpose() * cam_from_world.translation());
 }
 
-Rigid3 FromRvecTvec(const cv::Mat& rvec, const cv::Mat& tvec) {
-  cv::Mat r;
-  cv::Rodrigues(rvec, r);
-  Eigen::Matrix3d rotation;
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) rotation(i, j) = r.at<double>(i, j);
-  return Rigid3::FromNoisyRotation(rotation,
-                                   Eigen::Vector3d(tvec.at<double>(0), tvec.at<double>(1), tvec.at<double>(2)));
-}
-
-void ToRvecTvec(const Rigid3& pose, cv::Mat* rvec, cv::Mat* tvec) {
-  cv::Mat r(3, 3, CV_64F);
-  for (int i = 0; i < 3; ++i)
-    for (int j = 0; j < 3; ++j) r.at<double>(i, j) = pose.rotation()(i, j);
-  cv::Rodrigues(r, *rvec);
-  *tvec = (cv::Mat_<double>(3, 1) << pose.translation().x(), pose.translation().y(), pose.translation().z());
-}
-
 struct RoundOutcome {
   ModelPnpStop stop = ModelPnpStop::kTooFewMatches;
   bool ok = false;
@@ -294,9 +278,8 @@ RoundOutcome RunRound(const cv::Mat& captured_smoothed, const Features& captured
     return out;
   }
 
-  const double* d = camera.distortion().data();
-  const cv::Mat k = (cv::Mat_<double>(3, 3) << camera.fx(), 0, camera.cx(), 0, camera.fy(), camera.cy(), 0, 0, 1);
-  const cv::Mat dist = (cv::Mat_<double>(1, 5) << d[0], d[1], d[2], d[3], d[4]);
+  const cv::Mat k = CameraMatrix(camera);
+  const cv::Mat dist = DistortionCoefficients(camera);
   cv::Mat rvec, tvec;
   ToRvecTvec(render_cam_from_world, &rvec, &tvec);
   std::vector<int> inliers;
