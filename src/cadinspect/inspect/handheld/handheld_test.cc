@@ -4,6 +4,7 @@
 #include "cadinspect/inspect/handheld/handheld.h"
 
 #include <gtest/gtest.h>
+#include <opencv2/imgproc.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -11,11 +12,14 @@
 #include <numbers>
 #include <set>
 
+#include "cadinspect/io/video_writer.h"
 #include "cadinspect/sim/sample_models.h"
 #include "cadinspect/sim/sequence_sim.h"
 #include "cadinspect/sim/station.h"
 #include "cadinspect/testing/testing.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/util/files.h"
+#include "cadinspect/util/json.h"
 
 namespace cadinspect {
 namespace {
@@ -60,6 +64,58 @@ TEST(HandheldTest, TheRealCubeSequenceIsTrackedAndItsPresentPartsAreOk) {
     EXPECT_EQ(element.views.size(), result.inspected_frames.size());
     EXPECT_EQ(result.element_frames[e], result.inspected_frames) << element.name << " is seen in every key frame";
   }
+}
+
+// The same real frames as an H.264 video (the codec of phones and tablets): written with
+// the mode's own video writer into a sequence folder with "video" instead of "frames",
+// then tracked and inspected as a video. OpenCV's writer compresses hard (about 240
+// kbit/s here, where a phone records several Mbit/s): 8 x 8 block edges, and the cube's
+// texture smeared. On it the tracker is never lost, 1.12 px from the reference in the
+// median, but 3.14 px at worst (frames 34-37, against 1.6 px on the PNG frames): over
+// the 3 px that other real sequences are held to. The bound guards what we reach
+// (docs/HANDHELD.md).
+TEST(HandheldTest, TheRealCubeSequenceAsAnH264VideoIsTrackedAsWell) {
+  CADINSPECT_REQUIRE_SHARED("video-dev/cube_seq");
+  const std::filesystem::path shared = testing::SharedData("video-dev/cube_seq");
+  const Sequence frames = ReadSequence(shared);
+  const testing::TempDir dir;
+  const std::filesystem::path root = dir.path() / "cube_video";
+  std::filesystem::create_directories(root);
+  std::filesystem::copy(shared / "assembly.json", root / "assembly.json");
+  std::filesystem::copy(shared / "meshes", root / "meshes", std::filesystem::copy_options::recursive);
+  std::filesystem::copy(shared / "truth.json", root / "truth.json");
+  VideoFileWriter writer(root / "video", frames.fps, cv::Size(frames.camera.width(), frames.camera.height()));
+  ASSERT_EQ(writer.codec(), "h264") << "this OpenCV cannot encode H.264 (libavcodec with libx264)";
+  FrameReader reader(frames);
+  cv::Mat grey, colour;
+  int index = 0;
+  while (reader.Next(&grey, &index)) {
+    cv::cvtColor(grey, colour, cv::COLOR_GRAY2BGR);
+    writer.Write(colour);
+  }
+  EXPECT_EQ(writer.Commit().filename(), "video.mp4");
+  Json json = Json::parse(ReadFileToString(shared / "sequence.json"));
+  json.erase("frames");
+  json["video"] = "video.mp4";
+  WriteJsonFile(root / "sequence.json", json);
+
+  SequenceReadOptions read;
+  read.read_truth = true;
+  const Sequence video = ReadSequence(root, read);
+  ASSERT_FALSE(video.video.empty());
+  const HandheldResult result = TrackAndInspect(video, {});
+  ASSERT_EQ(result.frames.size(), 100u) << "every frame decoded";
+  std::vector<double> errors;
+  for (const TrackedFrame& frame : result.frames) {
+    EXPECT_EQ(frame.state, TrackState::kTracked) << frame.index;
+    errors.push_back(ReprojectionErrorPx(video.assembly, video.camera, frame.cam_from_world,
+                                         video.truth->cam_from_world.at(frame.index)));
+  }
+  std::sort(errors.begin(), errors.end());
+  EXPECT_LE(errors[errors.size() / 2], 1.5);
+  EXPECT_LE(errors.back(), 3.5);
+  for (const ElementResult& element : result.inspection.elements)
+    EXPECT_EQ(element.decision, Decision::kOk) << element.name << ": " << element.reason << " " << element.explanation;
 }
 
 TEST(HandheldTest, BadOptionsNameTheirField) {
