@@ -1,5 +1,6 @@
 #include <unistd.h>
 
+#include <algorithm>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
@@ -29,6 +30,16 @@ std::string NowIso8601() {
 }
 
 }  // namespace
+
+void ShowProgress(const std::string& what, int done, int total) {
+  if (total <= 0) {
+    std::cerr << "\r" << what << " " << done << std::flush;
+    return;
+  }
+  const int width = 30, filled = width * std::clamp(done, 0, total) / total;
+  std::cerr << "\r" << what << " [" << std::string(static_cast<std::size_t>(filled), '#')
+            << std::string(static_cast<std::size_t>(width - filled), ' ') << "] " << done << "/" << total << std::flush;
+}
 
 void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o, bool decision_option) {
   if (decision_option) {
@@ -89,9 +100,7 @@ Action RegisterInspect(CLI::App& app) {
     const bool terminal = isatty(STDERR_FILENO);
     const AssemblyInspectionResult result = inspector.InspectDataset(dataset, [&](int done, int total) {
       if (!terminal || total < 2) return;
-      const int width = 30, filled = width * done / total;
-      std::cerr << "\rinspecting [" << std::string(static_cast<std::size_t>(filled), '#')
-                << std::string(static_cast<std::size_t>(width - filled), ' ') << "] " << done << "/" << total << std::flush;
+      ShowProgress("inspecting", done, total);
       if (done == total) std::cerr << "\n";
     });
     WriteJsonFile(std::filesystem::path(o->out) / "result.json", ResultToJson(result, o->inspection));

@@ -26,8 +26,6 @@
 namespace cadinspect::app {
 namespace {
 
-Json Vector3Json(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
-
 Json LiveJson(const FrameUpdate& update, const Assembly& assembly) {
   Json elements = Json::array();
   for (const ElementLive& e : update.elements) {
@@ -40,8 +38,8 @@ Json LiveJson(const FrameUpdate& update, const Assembly& assembly) {
   for (const Guidance& g : update.guidance)
     guidance.push_back({{"element", assembly.parts[static_cast<std::size_t>(g.element)].name},
                         {"viewpoint", g.viewpoint},
-                        {"move_mm", Vector3Json(g.move_mm)},
-                        {"turn_deg", Vector3Json(g.turn_deg)},
+                        {"move_mm", VectorToJson(g.move_mm)},
+                        {"turn_deg", VectorToJson(g.turn_deg)},
                         {"distance_mm", g.distance_mm},
                         {"angle_deg", g.angle_deg},
                         {"visited", g.visited}});
@@ -133,15 +131,7 @@ Action RegisterTrack(CLI::App& app) {
       if (o->live) {
         std::cout << LiveJson(update, sequence.assembly).dump() << "\n" << std::flush;
       } else if (terminal) {
-        const int total = reader.count();
-        if (total > 0) {
-          const int width = 30, filled = width * std::min(done, total) / total;
-          std::cerr << "\rtracking [" << std::string(static_cast<std::size_t>(filled), '#')
-                    << std::string(static_cast<std::size_t>(width - filled), ' ') << "] " << done << "/" << total
-                    << std::flush;
-        } else {
-          std::cerr << "\rtracking frame " << done << std::flush;
-        }
+        ShowProgress("tracking", done, reader.count());
       }
     }
     if (terminal) std::cerr << "\n";

@@ -31,5 +31,8 @@ Action RegisterTrack(CLI::App& app);
 
 // The inspection's options (cmd_inspect.cc), shared by the commands that inspect.
 void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o, bool decision_option);
+// A progress bar on stderr, redrawn in place: "\r<what> [####    ] done/total", or
+// "\r<what> done" when the total is unknown (total <= 0).
+void ShowProgress(const std::string& what, int done, int total);
 
 }  // namespace cadinspect::app

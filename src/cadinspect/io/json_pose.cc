@@ -15,4 +15,6 @@ Json PoseToJson(const Rigid3& pose) {
   return array;
 }
 
+Json VectorToJson(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
+
 }  // namespace cadinspect

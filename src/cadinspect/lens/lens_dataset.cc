@@ -18,8 +18,6 @@ std::string StripeName(int frame) {
   return name;
 }
 
-Json Vector(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
-
 Eigen::Vector3d ReadVector(const JsonNode& node) {
   const std::vector<double> v = node.AsDoubles(3);
   return {v[0], v[1], v[2]};
@@ -87,8 +85,8 @@ Json LensDefectsToJson(const std::vector<SimulatedLensDefect>& defects) {
     list.push_back({{"optics", ToString(d.optics)},
                     {"kind", ToString(d.kind)},
                     {"zone", ToString(d.zone)},
-                    {"centre_in_lens", Vector(d.centre_in_lens)},
-                    {"direction_in_lens", Vector(d.direction_in_lens)},
+                    {"centre_in_lens", VectorToJson(d.centre_in_lens)},
+                    {"direction_in_lens", VectorToJson(d.direction_in_lens)},
                     {"uv", Json::array({d.uv.x(), d.uv.y()})},
                     {"size_mm", d.size_mm},
                     {"width_mm", d.width_mm}});

@@ -50,6 +50,9 @@ EdgeTracker::EdgeTracker(const Assembly& assembly, const Camera& camera, const R
   options_.Check();
   models_ = ComputeEdgeletModels(assembly_);
   last_ = before_last_ = first_cam_from_world;
+  const Eigen::AlignedBox3d box = assembly_.WorldBoundingBox();
+  for (int c = 0; c < 8; ++c) box_corners_[c] = box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c));
+  for (int width = camera_.width(); width > options_.point_max_width_px; width = (width + 1) / 2) ++point_level_;
 }
 
 EdgeTracker::~EdgeTracker() = default;
@@ -66,26 +69,23 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   // Points from the last frame, when it was tracked.
   int point_inliers = 0;
   Rigid3 from_points;
-  PointTracks followed;
-  cv::Mat point_image;
-  if (options_.point_prediction) {
-    if (point_level_ < 0) {
-      point_level_ = 0;
-      for (int width = grey.cols; width > options_.point_max_width_px; width = (width + 1) / 2) ++point_level_;
-    }
-    point_image = PointLevel(grey);
-  }
-  const bool have_points = options_.point_prediction && !lost_ && good_ >= 1 && !previous_.empty() &&
-                           PredictFromPoints(point_image, predicted, &from_points, &point_inliers, index, &followed);
   PoseRefinementOptions refine = options_.refine;
   // While recovering, the last good pose may be several frames' motion off: a deeper
   // pyramid reaches farther. (Also for the first two frames, before a velocity is
   // known, it was tried: worse, 1.5 px instead of 0.7 px at worst on the simulated test.)
   if (lost_) refine.pyramid_levels = std::max(refine.pyramid_levels, options_.recovery_pyramid_levels);
+  // The frame's pyramid, for the edges and for the points (their level at most
+  // point_max_width_px wide).
+  const int point_level = options_.point_prediction ? point_level_ : -1;
+  const std::vector<cv::Mat> images = HalvingPyramid(grey, std::max(refine.pyramid_levels, point_level + 1));
+  PointTracks followed;
+  const cv::Mat point_image = point_level >= 0 ? images[static_cast<std::size_t>(point_level)] : cv::Mat();
+  const bool have_points = options_.point_prediction && !lost_ && good_ >= 1 && !previous_.empty() &&
+                           PredictFromPoints(point_image, predicted, &from_points, &point_inliers, index, &followed);
   // The edge pyramid of the frame.
   std::vector<GradientEvidence> levels;
-  for (const cv::Mat& level : HalvingPyramid(grey, refine.pyramid_levels))
-    levels.push_back(ComputeGradientEvidence(level, options_.evidence));
+  for (int l = 0; l < refine.pyramid_levels; ++l)
+    levels.push_back(ComputeGradientEvidence(images[static_cast<std::size_t>(l)], options_.evidence));
   std::vector<ImageEdges> edges;
   for (const GradientEvidence& e : levels) edges.push_back(e.AsImageEdges());
   std::vector<const ImageEdges*> pyramid;
@@ -150,29 +150,29 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
       a.context_quality = ShareBeyondChance(context_tested, context_supported, context_chance / context_tested);
     return a;
   };
+  // Whether a refinement's result counts as tracked (else the frame is lost).
+  auto passes = [&](const Attempt& a) {
+    return a.result.refined && a.result.inliers >= options_.min_inlier_share * std::max(1, a.result.edgelets) &&
+           a.result.final_median_px <= options_.max_median_px && a.quality >= options_.min_support_share;
+  };
   Attempt best = attempt(predicted);
   bool rescued = false;  // the points' start won where the motion's was lost
-  // The points' start too, where it differs from the motion's by more than a pixel (at
-  // the assembly's box corners): the refinement is local, and the start it ends best
-  // from (the context's outline supported most; every part's when the context is too
-  // small) wins. Neither start alone holds everywhere: the
-  // points' is far better under fast motion, the motion's under slow motion where
-  // points on occlusions and moved elements bias the points' pose.
+  // The points' start too, where it lies point_apart_px from the motion's (at the
+  // assembly's box corners) or the motion's was lost: the refinement is local, and the
+  // start it ends best from (the context's outline supported most; every part's when
+  // the context is too small) wins. Neither start alone holds everywhere: the points'
+  // is far better under fast motion, the motion's under slow motion where points on
+  // occlusions and moved elements bias the points' pose.
   if (have_points) {
-    const Eigen::AlignedBox3d box = assembly_.WorldBoundingBox();
     double apart_px = 0;
-    for (int c = 0; c < 8; ++c) {
-      const Eigen::Vector3d corner = box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c));
+    for (const Eigen::Vector3d& corner : box_corners_) {
       Eigen::Vector2d a, b;
       if (camera_.Project(predicted * corner, &a) && camera_.Project(from_points * corner, &b))
         apart_px = std::max(apart_px, (a - b).norm());
       else
         apart_px = std::numeric_limits<double>::infinity();
     }
-    const bool motion_good = best.result.refined &&
-                             best.result.inliers >= options_.min_inlier_share * std::max(1, best.result.edgelets) &&
-                             best.result.final_median_px <= options_.max_median_px &&
-                             best.quality >= options_.min_support_share;
+    const bool motion_good = passes(best);
     if (apart_px > options_.point_apart_px || (!motion_good && apart_px > 1.0)) {
       Attempt other = attempt(from_points);
       // Judged on the context's outline, as the refinement is: a moved element under test
@@ -197,10 +197,9 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   frame.inlier_share = result.edgelets > 0 ? static_cast<double>(result.inliers) / result.edgelets : 0.0;
   frame.note = result.stop_reason;
   frame.quality = best.quality;
+  const bool good = passes(best);
   outline_ = std::move(best.outline);
   outline_stride_ = best.stride;
-  const bool good = result.refined && frame.inlier_share >= options_.min_inlier_share &&
-                    frame.median_px <= options_.max_median_px && frame.quality >= options_.min_support_share;
   if (!good) {
     if (!result.refined)
       frame.note += "; lost: not refined";
@@ -223,7 +222,7 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   if (options_.point_prediction) {
     // The points for the next frame: the tracks followed into this one, or corners
     // detected afresh in it (at its pose) when too few are left or they are old.
-    previous_ = point_image.data == grey.data ? grey.clone() : point_image;
+    previous_ = point_level == 0 ? grey.clone() : point_image;
     // This frame's pyramid, when the points were followed into it (it holds its own copy
     // of the image's pixels, so the caller's frame may change).
     previous_pyramid_ = std::move(followed.pyramid);
@@ -248,28 +247,22 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
 namespace {
 const cv::Size kPointWindow(21, 21);  // Lucas-Kanade's window ...
 constexpr int kPointLevels = 3;       // ... and pyramid levels above the image
-}  // namespace
 
-cv::Mat EdgeTracker::PointLevel(const cv::Mat& grey) const {
-  cv::Mat level = grey;
-  for (int l = 0; l < point_level_; ++l) {
-    cv::Mat smaller;
-    cv::pyrDown(level, smaller);
-    level = smaller;
-  }
-  return level;
+// A pixel of the points' pyramid level in the full-resolution image.
+Eigen::Vector2d ToFullResolution(const cv::Point2f& pixel, double scale) {
+  return Eigen::Vector2d((pixel.x + 0.5) * scale - 0.5, (pixel.y + 0.5) * scale - 0.5);
 }
+}  // namespace
 
 EdgeTracker::PointTracks EdgeTracker::DetectPoints() const {
   PointTracks tracks;
   const double scale = std::pow(2.0, point_level_);  // full-resolution pixels per level pixel
   // Corners only where the assembly can be: its box projected at the last pose (the
   // detector's cost is the area it looks at).
-  const Eigen::AlignedBox3d box = assembly_.WorldBoundingBox();
   Eigen::AlignedBox2d seen;
-  for (int c = 0; c < 8; ++c) {
+  for (const Eigen::Vector3d& corner : box_corners_) {
     Eigen::Vector2d pixel;
-    if (!camera_.Project(last_ * box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c)), &pixel)) {
+    if (!camera_.Project(last_ * corner, &pixel)) {
       seen = Eigen::AlignedBox2d(Eigen::Vector2d(0, 0), Eigen::Vector2d(camera_.width(), camera_.height()));
       break;
     }
@@ -288,7 +281,7 @@ EdgeTracker::PointTracks EdgeTracker::DetectPoints() const {
   rays.reserve(corners.size());
   const Rigid3 world_from_cam = last_.Inverse();
   for (const cv::Point2f& c : corners) {
-    const Ray3 ray = camera_.Unproject(Eigen::Vector2d((c.x + 0.5) * scale - 0.5, (c.y + 0.5) * scale - 0.5));
+    const Ray3 ray = camera_.Unproject(ToFullResolution(c, scale));
     rays.push_back({world_from_cam * ray.origin, world_from_cam.Rotate(ray.direction)});
   }
   const std::vector<RayHit> hits = raycaster_->Cast(rays);
@@ -329,7 +322,8 @@ bool EdgeTracker::PredictFromPoints(const cv::Mat& current, const Rigid3& guess,
     const cv::Point2f d = backward[i] - tracks_.pixels[i];
     if (d.x * d.x + d.y * d.y > 1.0f) continue;
     object.push_back(tracks_.points[i]);
-    image.emplace_back((forward[i].x + 0.5) * scale - 0.5, (forward[i].y + 0.5) * scale - 0.5);
+    const Eigen::Vector2d full = ToFullResolution(forward[i], scale);
+    image.emplace_back(full.x(), full.y());
     level_pixels.push_back(forward[i]);
   }
   if (static_cast<int>(object.size()) < options_.min_points) return false;

@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
+#include <array>
 #include <memory>
 #include <string>
 #include <vector>
@@ -113,12 +114,12 @@ class EdgeTracker {
   bool PredictFromPoints(const cv::Mat& current, const Rigid3& guess, Rigid3* predicted, int* inliers, int index,
                          PointTracks* followed) const;
   PointTracks DetectPoints() const;  // corners of `previous_` on the CAD's surface at `last_`
-  cv::Mat PointLevel(const cv::Mat& grey) const;  // grey at the points' pyramid level
 
   bool lost_ = false;
   cv::Mat previous_;
   std::vector<cv::Mat> previous_pyramid_;  // Lucas-Kanade's pyramid of previous_ (empty: build it)
-  int point_level_ = -1;       // -1: not chosen yet
+  int point_level_ = 0;        // the points' pyramid level (from the camera's width)
+  std::array<Eigen::Vector3d, 8> box_corners_;  // the assembly's world bounding box
   PointTracks tracks_;
   std::vector<OutlinePoint> outline_;
   int outline_stride_ = 1;

@@ -8,8 +8,6 @@
 namespace cadinspect {
 namespace {
 
-Json Vector(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
-
 }  // namespace
 
 Json PlanToJson(const PlanResult& plan, const PlanOptions& options) {
@@ -30,7 +28,7 @@ Json PlanToJson(const PlanResult& plan, const PlanOptions& options) {
                      {"target", plan.elements[static_cast<std::size_t>(v.element)].name},
                      {"longitude_deg", c.longitude_deg},
                      {"colatitude_deg", c.colatitude_deg},
-                     {"eye_in_world", Vector(v.eye_in_world)},
+                     {"eye_in_world", VectorToJson(v.eye_in_world)},
                      {"cam_from_world", PoseToJson(v.cam_from_world)},
                      {"serves", serves}});
   }

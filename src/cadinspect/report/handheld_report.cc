@@ -33,25 +33,12 @@ void Label(cv::Mat* image, const std::string& text, cv::Point at, double scale, 
   cv::putText(*image, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.5 * scale, colour, thickness, cv::LINE_AA);
 }
 
+// Beyond the assembly report's style (AssemblyReportStyle): the frames column, frames
+// side by side, the video.
 constexpr const char* kStyle = R"(
-body { font-family: sans-serif; margin: 1.5em; color: #222; }
-h1 { font-size: 1.4em; margin-bottom: 0.2em; }
-h2 { font-size: 1.15em; margin-top: 1.6em; }
-p.summary { font-size: 1.1em; }
-table.elements { border-collapse: collapse; }
-table.elements th, table.elements td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
-table.elements th { background: #f0f0f0; }
-table.elements td.name { text-align: left; font-family: monospace; }
-table.elements td.why { text-align: left; max-width: 30em; font-size: 0.85em; color: #444; }
 table.elements td.frames { text-align: left; font-size: 0.85em; max-width: 18em; }
-span.badge { display: inline-block; min-width: 7.5em; text-align: center; border-radius: 0.8em;
-             padding: 0.1em 0.6em; color: #fff; font-weight: bold; }
-span.badge.ok { background: #2e8b3d; }
-span.badge.nok { background: #c62828; }
-span.badge.uninspectable { background: #e0a000; }
-figure { display: inline-block; margin: 0.3em; vertical-align: top; }
-figure img { max-width: 100%; height: auto; border: 1px solid #ccc; }
-figcaption { font-size: 0.8em; color: #555; }
+section.frames figure { display: inline-block; margin: 0.3em; vertical-align: top; }
+section.frames figcaption { font-size: 0.8em; color: #555; }
 video { max-width: 100%; border: 1px solid #ccc; }
 p.video-status { font-size: 0.85em; color: #555; }
 )";
@@ -155,7 +142,7 @@ std::string HandheldReportHtml(const HandheldReportInput& input) {
   std::string title = "Hand-held inspection of " + input.sequence;
   if (!input.timestamp.empty()) title += " (" + input.timestamp + ")";
   std::string html = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" +
-                     EscapeHtml(title) + "</title>\n<style>" + kStyle + "</style>\n</head>\n<body>\n";
+                     EscapeHtml(title) + "</title>\n<style>" + AssemblyReportStyle() + kStyle + "</style>\n</head>\n<body>\n";
   html += "<h1>" + EscapeHtml(title) + "</h1>\n";
   html += "<p class=\"summary\">" + std::to_string(r.frames.size()) + " frames, " + std::to_string(lost) +
           " lost, " + std::to_string(r.inspected_frames.size()) + " inspected; " + std::to_string(ok) + " ok, " +

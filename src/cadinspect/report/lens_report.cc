@@ -15,8 +15,6 @@
 namespace cadinspect {
 namespace {
 
-Json Vector(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
-
 Json GuidelineJson(const LensGuideline& guideline) {
   Json zones = Json::object();
   for (int z = 0; z < kLensZoneCount; ++z) {
@@ -79,7 +77,7 @@ Json DefectJson(const FoundLensDefect& d) {
           {"major_axis_mm", d.measured.major_axis_mm},
           {"mm_per_px", d.mm_per_px},
           {"centroid_px", Json::array({d.measured.centroid_px.x, d.measured.centroid_px.y})},
-          {"centre_in_lens", Vector(d.centre_in_lens)},
+          {"centre_in_lens", VectorToJson(d.centre_in_lens)},
           {"cut_by_image_edge", d.cut_by_image_edge},
           {"ok", d.within_limits}};
 }

@@ -157,6 +157,8 @@ void ReportOptions::Check() const {
     throw InputError("<options>", "edgelet_radius_px", "expected 0 to 10 px");
 }
 
+const char* AssemblyReportStyle() { return kStyle; }
+
 std::string EscapeHtml(std::string_view text) {
   std::string out;
   out.reserve(text.size());

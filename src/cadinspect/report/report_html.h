@@ -44,6 +44,10 @@ void WriteAssemblyReport(const std::filesystem::path& path, const AssemblyInspec
                          const Dataset& dataset, const AssemblyInspectionOptions& options,
                          const ReportOptions& report = {});
 
+// The page's style sheet (without <style>), for the pages that show elements the same
+// way (the hand-held mode's report).
+const char* AssemblyReportStyle();
+
 // Helpers, public for tests.
 std::string EscapeHtml(std::string_view text);  // & < > " ' as entities
 std::string Base64Encode(std::string_view bytes);  // RFC 4648, with '=' padding

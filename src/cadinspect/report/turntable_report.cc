@@ -9,13 +9,12 @@
 #include <sstream>
 
 #include "cadinspect/io/image_io.h"
+#include "cadinspect/io/json_pose.h"
 #include "cadinspect/report/report_html.h"
 #include "cadinspect/util/files.h"
 
 namespace cadinspect {
 namespace {
-
-Json Vector(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
 
 // NaN and infinity as JSON null.
 Json Number(double value) { return std::isfinite(value) ? Json(value) : Json(nullptr); }
@@ -93,7 +92,7 @@ Json RunJson(const TurntableRun& run) {
     const GridSurface& g = r.grid.surfaces[s.surface];
     const DiscriminationResult& d = s.discrimination;
     surfaces.push_back({{"surface", s.surface},
-                        {"normal_in_part", Vector(g.normal)},
+                        {"normal_in_part", VectorToJson(g.normal)},
                         {"points", g.point_count},
                         {"first_frame", s.first_frame},
                         {"frames", s.frames},
@@ -108,7 +107,7 @@ Json RunJson(const TurntableRun& run) {
   Json defects = Json::array();
   for (const TurntableDefectFound& d : r.defects) {
     defects.push_back({{"surface", d.surface},
-                       {"centroid_in_part", Vector(d.centroid_in_part)},
+                       {"centroid_in_part", VectorToJson(d.centroid_in_part)},
                        {"area_mm2", d.area_mm2},
                        {"length_mm", d.length_mm},
                        {"points", d.points.size()},
@@ -118,7 +117,7 @@ Json RunJson(const TurntableRun& run) {
   json["dropped_clusters"] = r.dropped_clusters;
   Json abnormal = Json::array();
   for (std::size_t i = 0; i < r.status.size(); ++i) {
-    if (r.status[i] == PointStatus::kAbnormal) abnormal.push_back(Vector(r.grid.points[i].point_in_part));
+    if (r.status[i] == PointStatus::kAbnormal) abnormal.push_back(VectorToJson(r.grid.points[i].point_in_part));
   }
   json["abnormal_points_in_part"] = abnormal;
   if (run.evaluation) json["evaluation"] = EvaluationJson(*run.evaluation);

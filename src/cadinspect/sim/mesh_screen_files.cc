@@ -7,14 +7,13 @@
 #include <unordered_map>
 
 #include "cadinspect/geometry/mesh_io.h"
+#include "cadinspect/io/json_pose.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/files.h"
 #include "cadinspect/util/json.h"
 
 namespace cadinspect {
 namespace {
-
-Json Vector(const Eigen::Vector3d& v) { return Json::array({v.x(), v.y(), v.z()}); }
 
 // A uniform grid over pore centres for nearest-centre queries.
 struct PoreGrid {
@@ -42,8 +41,8 @@ void WriteMeshScreenFiles(const MeshScreenModel& model, const std::filesystem::p
   for (const Pore& p : model.pores)
     pores.push_back({{"id", p.id},
                      {"screen", model.assembly.parts[static_cast<std::size_t>(p.screen)].name},
-                     {"centre", Vector(p.centre_in_world)},
-                     {"axis", Vector(p.axis_in_world)},
+                     {"centre", VectorToJson(p.centre_in_world)},
+                     {"axis", VectorToJson(p.axis_in_world)},
                      {"area_mm2", p.area_mm2}});
   Json root = {{"format", kPoreListFormat}, {"screens", screens}, {"pores", pores}};
   if (!clogged.empty()) root["clogged"] = Json(std::vector<int>(clogged.begin(), clogged.end()));

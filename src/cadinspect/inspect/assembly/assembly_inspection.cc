@@ -692,14 +692,52 @@ void AssemblyInspector::DecideAContrario(ElementResult* element, const std::vect
   }
   // At chance level: would a conform element have shown? If an outline supported at the
   // minimum share would have been significant, its absence is evidence enough.
-  const double expected = judged.tested * (judged.chance + options_.min_support_share * (1 - judged.chance));
-  const double conform_nfa = Log10Nfa(judged.tested, expected, judged.chance, units, tests);
-  if (conform_nfa < options_.log10_nfa) {
+  if (ConformLog10Nfa(judged.tested, judged.chance, units, tests, options_) < options_.log10_nfa) {
     decide(Decision::kNok, "missing", "its outline is at chance level: " + figures);
     return;
   }
   decide(Decision::kUninspectable,
          "its outline is at chance level and too short in the views to tell presence from absence", figures);
+}
+
+double ConformLog10Nfa(double tested, double chance, double units_per_edgelet, double tests,
+                       const AssemblyInspectionOptions& options) {
+  const double expected = tested * (chance + options.min_support_share * (1 - chance));
+  return Log10Nfa(tested, expected, chance, units_per_edgelet, tests);
+}
+
+NominalReading ReadNominalEvidence(const std::vector<ElementView>& views, int inspected_parts,
+                                   const AssemblyInspectionOptions& options) {
+  NominalReading reading;
+  std::vector<SupportCount> supports, absences;
+  for (const ElementView& view : views) {
+    absences.push_back(view.absence);
+    if (view.decision == Decision::kUninspectable) continue;
+    ++reading.views;
+    supports.push_back(view.support);
+  }
+  const SupportCount support = PoolCounts(supports), absence = PoolCounts(absences);
+  const double units = UnitsPerEdgelet(options.edgelet_spacing_px, options.evidence);
+  const double tests = static_cast<double>(std::max(1, inspected_parts)) *
+                       static_cast<double>(std::max<std::size_t>(1, views.size()));
+  reading.support_share = ShareBeyondChance(support);
+  const bool absent = absence.tested > 0 &&
+                      Log10Nfa(absence.tested, absence.supported, absence.chance, units, tests) < options.log10_nfa &&
+                      ShareBeyondChance(absence) >= options.min_absence_share;
+  const bool significant =
+      support.tested > 0 && Log10Nfa(support.tested, support.supported, support.chance, units, tests) < options.log10_nfa;
+  const bool unseen = support.tested > 0 && !significant &&
+                      ConformLog10Nfa(support.tested, support.chance, units, tests, options) < options.log10_nfa;
+  if (absent) {
+    reading.decision = Decision::kNok;
+    reading.reason = "missing";
+  } else if (unseen) {
+    reading.decision = Decision::kNok;
+    reading.reason = "not at its place";
+  } else if (significant && reading.support_share >= std::max(options.min_support_share, options.search_below_share)) {
+    reading.decision = Decision::kOk;
+  }
+  return reading;
 }
 
 }  // namespace cadinspect

@@ -237,4 +237,28 @@ class AssemblyInspector {
 // The paper's fusion rule above, for one element's views.
 void FuseElementViews(ElementResult* element, const AssemblyInspectionOptions& options);
 
+// The a contrario rule: the log10 NFA an outline of `tested` edgelets at this chance level
+// would reach if it were supported at min_support_share beyond chance (a conform
+// element's least). Below options.log10_nfa, an outline at chance level is evidence of
+// absence.
+double ConformLog10Nfa(double tested, double chance, double units_per_edgelet, double tests,
+                       const AssemblyInspectionOptions& options);
+
+// The a contrario rule on an element's views pooled at the nominal placement alone,
+// without the pose fits (the hand-held mode's live state, issue 18): nok "missing" when
+// the context edges it should hide are seen beyond chance; nok "not at its place" when
+// its outline is at chance level where a conform one would have been significant; ok
+// when its outline is supported significantly and at least max(min_support_share,
+// search_below_share) beyond chance (where the full rule would not look for it
+// elsewhere); kUninspectable (not decided) otherwise. `inspected_parts` x the views
+// counted are the tests.
+struct NominalReading {
+  Decision decision = Decision::kUninspectable;
+  std::string reason;
+  double support_share = 0;  // pooled, beyond chance
+  int views = 0;             // views where the element was inspectable
+};
+NominalReading ReadNominalEvidence(const std::vector<ElementView>& views, int inspected_parts,
+                                   const AssemblyInspectionOptions& options);
+
 }  // namespace cadinspect

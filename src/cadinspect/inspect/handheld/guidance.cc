@@ -13,15 +13,12 @@ namespace cadinspect {
 std::vector<Viewpoint> ViewpointsFromPlan(const std::vector<PlanViewpoint>& plan, const Assembly& assembly,
                                           const std::string& file) {
   std::vector<Viewpoint> viewpoints;
-  const std::vector<int> inspected = assembly.InspectedPartIndices();
   for (std::size_t v = 0; v < plan.size(); ++v) {
     Viewpoint viewpoint{plan[v].view.id, plan[v].view.cam_from_world, {}};
     for (std::size_t s = 0; s < plan[v].serves.size(); ++s) {
       const std::string& name = plan[v].serves[s];
-      int part = -1;
-      for (int p : inspected)
-        if (assembly.parts[static_cast<std::size_t>(p)].name == name) part = p;
-      if (part < 0)
+      const int part = assembly.FindPart(name);
+      if (part < 0 || !assembly.parts[static_cast<std::size_t>(part)].inspect)
         throw InputError(file, "views[" + std::to_string(v) + "].serves[" + std::to_string(s) + "].element",
                          "expected an inspected part of the sequence's assembly, got '" + name + "'");
       viewpoint.serves.push_back(part);

@@ -52,12 +52,16 @@ HandheldSession::HandheldSession(const Assembly& assembly, const Camera& camera,
     result_.inspection.elements.push_back(element);
   }
   result_.element_frames.resize(result_.inspection.elements.size());
+  live_ = LiveStates();
 }
 
 HandheldSession::~HandheldSession() = default;
 
-bool HandheldSession::IsKeyFrame(const Rigid3& cam_from_world) const {
-  const Eigen::Vector3d direction = (cam_from_world.Inverse().translation() - centre_in_world_).normalized();
+Eigen::Vector3d HandheldSession::ViewingDirection(const Rigid3& cam_from_world) const {
+  return (cam_from_world.Inverse().translation() - centre_in_world_).normalized();
+}
+
+bool HandheldSession::IsKeyFrame(const Eigen::Vector3d& direction) const {
   const double min_cos = std::cos(options_.key_frame_deg * std::numbers::pi / 180);
   for (const Eigen::Vector3d& d : directions_)
     if (d.dot(direction) > min_cos) return false;
@@ -65,50 +69,11 @@ bool HandheldSession::IsKeyFrame(const Rigid3& cam_from_world) const {
 }
 
 std::vector<ElementLive> HandheldSession::LiveStates() const {
-  const AssemblyInspectionOptions& o = options_.inspection;
-  const double units = UnitsPerEdgelet(o.edgelet_spacing_px, o.evidence);
-  const double tests = static_cast<double>(std::max<std::size_t>(1, result_.inspection.elements.size())) *
-                       static_cast<double>(std::max<std::size_t>(1, states_.size()));
   std::vector<ElementLive> live;
+  const int parts = static_cast<int>(result_.inspection.elements.size());
   for (const ElementResult& element : result_.inspection.elements) {
-    ElementLive e;
-    e.part = element.part;
-    e.name = element.name;
-    SupportCount support, absence;
-    double chance = 0, absence_chance = 0;
-    for (const ElementView& view : element.views) {
-      absence.tested += view.absence.tested;
-      absence.supported += view.absence.supported;
-      absence_chance += view.absence.chance * view.absence.tested;
-      if (view.decision == Decision::kUninspectable) continue;
-      ++e.frames;
-      support.tested += view.support.tested;
-      support.supported += view.support.supported;
-      chance += view.support.chance * view.support.tested;
-    }
-    support.chance = support.tested > 0 ? chance / support.tested : 1.0;
-    absence.chance = absence.tested > 0 ? absence_chance / absence.tested : 1.0;
-    e.support_share = ShareBeyondChance(support);
-    const bool absent = absence.tested > 0 &&
-                        Log10Nfa(absence.tested, absence.supported, absence.chance, units, tests) < o.log10_nfa &&
-                        ShareBeyondChance(absence) >= o.min_absence_share;
-    const bool significant =
-        support.tested > 0 && Log10Nfa(support.tested, support.supported, support.chance, units, tests) < o.log10_nfa;
-    // At chance level where an outline supported at the minimum share would have been
-    // significant (the final rule's test for a missing element).
-    const double expected = support.tested * (support.chance + o.min_support_share * (1 - support.chance));
-    const bool unseen = support.tested > 0 && !significant &&
-                        Log10Nfa(support.tested, expected, support.chance, units, tests) < o.log10_nfa;
-    if (absent) {
-      e.decision = Decision::kNok;
-      e.reason = "missing";
-    } else if (unseen) {
-      e.decision = Decision::kNok;
-      e.reason = "not at its place";
-    } else if (significant && e.support_share >= std::max(o.min_support_share, o.search_below_share)) {
-      e.decision = Decision::kOk;
-    }
-    live.push_back(std::move(e));
+    const NominalReading reading = ReadNominalEvidence(element.views, parts, options_.inspection);
+    live.push_back({element.part, element.name, reading.decision, reading.reason, reading.support_share, reading.views});
   }
   return live;
 }
@@ -120,8 +85,9 @@ FrameUpdate HandheldSession::Feed(const cv::Mat& grey, int index) {
   result_.tracking_seconds += Seconds(start);
   const TrackedFrame& frame = update.frame;
   if (frame.state == TrackState::kTracked) guide_.Visit(frame.cam_from_world);
+  const Eigen::Vector3d direction = ViewingDirection(frame.cam_from_world);
   if (frame.state == TrackState::kTracked && frame.quality >= options_.min_quality &&
-      index - last_inspected_ >= options_.inspect_every && IsKeyFrame(frame.cam_from_world)) {
+      index - last_inspected_ >= options_.inspect_every && IsKeyFrame(direction)) {
     const auto view_start = std::chrono::steady_clock::now();
     ViewInspection inspection;
     ViewState state;
@@ -133,13 +99,14 @@ FrameUpdate HandheldSession::Feed(const cv::Mat& grey, int index) {
     }
     result_.inspection.views.push_back(inspection);
     states_.push_back(std::move(state));
-    directions_.push_back((frame.cam_from_world.Inverse().translation() - centre_in_world_).normalized());
+    directions_.push_back(direction);
     result_.inspected_frames.push_back(index);
     last_inspected_ = index;
     update.inspected = true;
+    live_ = LiveStates();  // they change only with the evidence
     result_.view_seconds += Seconds(view_start);
   }
-  update.elements = LiveStates();
+  update.elements = live_;
   std::vector<int> needed;
   for (const ElementLive& e : update.elements)
     if (e.decision == Decision::kUninspectable) needed.push_back(e.part);

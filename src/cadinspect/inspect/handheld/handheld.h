@@ -13,7 +13,7 @@
 // from every frame inspected before, and at most one frame in `inspect_every`.
 //
 // The live state of an element (before the end) comes from its pooled evidence at the
-// nominal placement: nok (missing) when the context edges it should hide are seen
+// nominal placement (ReadNominalEvidence, inspect/assembly): nok (missing) when the context edges it should hide are seen
 // beyond chance; nok (not at its place) when its outline is at chance level where a
 // conform one would have been significant; ok when its outline is supported
 // significantly and by at least
@@ -90,8 +90,9 @@ class HandheldSession {
   const AssemblyInspector& inspector() const { return inspector_; }
 
  private:
-  bool IsKeyFrame(const Rigid3& cam_from_world) const;
-  std::vector<ElementLive> LiveStates() const;
+  Eigen::Vector3d ViewingDirection(const Rigid3& cam_from_world) const;  // from the assembly's centre
+  bool IsKeyFrame(const Eigen::Vector3d& direction) const;
+  std::vector<ElementLive> LiveStates() const;  // from the evidence so far
 
   const Assembly& assembly_;
   Camera camera_;
@@ -101,6 +102,7 @@ class HandheldSession {
   Guide guide_;
   Eigen::Vector3d centre_in_world_;
   std::vector<Eigen::Vector3d> directions_;  // of the inspected frames
+  std::vector<ElementLive> live_;            // LiveStates() after the last inspected frame
   int last_inspected_ = -1000000;
   HandheldResult result_;
   std::vector<ViewState> states_;
