@@ -13,9 +13,11 @@
 // model's vertices projected with the two poses. ViSP's tracker is single-threaded; ours
 // runs on --threads.
 //
-// Usage: track_bench [--sequence DIR] [--frames N] [--threads N] [--real-only]
+// Usage: track_bench [--sequence DIR] [--frames N] [--threads N] [--real-only] [--per-frame]
 //   --frames: frames of the simulated sequence (the real one is tracked whole)
 //   --real-only: skip the simulated 1920 x 1080 part
+//   --per-frame: print our error against the reference on every frame, and how far each
+//     trajectory jumps there (from the mean of the frame and its neighbours)
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -79,7 +81,29 @@ Run TrackOurs(const Assembly& assembly, const Camera& camera, const Rigid3& firs
 struct Accuracy {
   double median_px = 0, max_px = 0;
   int frames = 0;
+  struct Frame {
+    int index = 0;
+    double px = 0;                 // RMS over the model's vertices
+    Eigen::Vector3d moved_mm;      // ours against the reference, in the reference's camera frame
+    double turned_deg = 0;
+    // How far each pose lies from the mean of itself and its two neighbours (RMS px): a
+    // frame-to-frame jump of that trajectory, ours or the reference's.
+    double ours_jump_px = 0, reference_jump_px = 0;
+  };
+  std::vector<Frame> per_frame;  // in frame order
 };
+
+// The mean (on se(3), about pose k) of poses k - 1, k, k + 1 of those present.
+Rigid3 LocalMean(const std::vector<const Rigid3*>& poses, std::size_t k) {
+  Eigen::Matrix<double, 6, 1> sum = Eigen::Matrix<double, 6, 1>::Zero();
+  int n = 0;
+  for (std::size_t j = k == 0 ? 0 : k - 1; j <= std::min(poses.size() - 1, k + 1); ++j)
+    if (poses[j]) {
+      sum += (*poses[j] * poses[k]->Inverse()).Log();
+      ++n;
+    }
+  return Rigid3::Exp(sum / n) * *poses[k];
+}
 
 Accuracy AgainstReference(const Sequence& sequence, const std::vector<Rigid3>& poses) {
   Accuracy accuracy;
@@ -89,6 +113,21 @@ Accuracy AgainstReference(const Sequence& sequence, const std::vector<Rigid3>& p
     const auto reference = sequence.truth->cam_from_world.find(static_cast<int>(k));
     if (reference == sequence.truth->cam_from_world.end()) continue;
     errors.push_back(ReprojectionErrorPx(sequence.assembly, sequence.camera, poses[k], reference->second));
+    const Rigid3 delta = poses[k] * reference->second.Inverse();
+    accuracy.per_frame.push_back({static_cast<int>(k), errors.back(), delta.translation(),
+                                  delta.RotationAngleTo(Rigid3()) * 180 / 3.14159265358979});
+  }
+  std::vector<const Rigid3*> ours, references;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    const auto reference = sequence.truth->cam_from_world.find(static_cast<int>(k));
+    ours.push_back(&poses[k]);
+    references.push_back(reference == sequence.truth->cam_from_world.end() ? nullptr : &reference->second);
+  }
+  for (Accuracy::Frame& f : accuracy.per_frame) {
+    const std::size_t k = static_cast<std::size_t>(f.index);
+    f.ours_jump_px = ReprojectionErrorPx(sequence.assembly, sequence.camera, poses[k], LocalMean(ours, k));
+    f.reference_jump_px =
+        ReprojectionErrorPx(sequence.assembly, sequence.camera, *references[k], LocalMean(references, k));
   }
   if (errors.empty()) return accuracy;
   std::sort(errors.begin(), errors.end());
@@ -237,14 +276,16 @@ int main(int argc, char** argv) {
   KeepLargeBlocksForReuse();
   std::string sequence_dir = "../shared/data/video-dev/cube_seq";
   int frames = 60, threads = 0;
-  bool real_only = false;
+  bool real_only = false, per_frame = false;
   for (int i = 1; i < argc; ++i) {
     if (!std::strcmp(argv[i], "--sequence") && i + 1 < argc) sequence_dir = argv[++i];
     else if (!std::strcmp(argv[i], "--frames") && i + 1 < argc) frames = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--threads") && i + 1 < argc) threads = std::atoi(argv[++i]);
     else if (!std::strcmp(argv[i], "--real-only")) real_only = true;
+    else if (!std::strcmp(argv[i], "--per-frame")) per_frame = true;
     else {
-      std::fprintf(stderr, "usage: track_bench [--sequence DIR] [--frames N] [--threads N] [--real-only]\n");
+      std::fprintf(stderr,
+                   "usage: track_bench [--sequence DIR] [--frames N] [--threads N] [--real-only] [--per-frame]\n");
       return 2;
     }
   }
@@ -268,6 +309,12 @@ int main(int argc, char** argv) {
       std::printf("real %s: against the reference poses (%s), %d frames: median %.2f px, max %.2f px\n",
                   sequence.name.c_str(), sequence.truth->pose_source.c_str(), ours_accuracy.frames,
                   ours_accuracy.median_px, ours_accuracy.max_px);
+    if (per_frame)
+      for (const auto& f : ours_accuracy.per_frame)
+        std::printf("frame %d: %.2f px (moved %+.2f %+.2f %+.2f mm, turned %.2f deg in the reference's camera frame; "
+                    "jump from the 3-frame mean: ours %.2f px, reference %.2f px)\n",
+                    f.index, f.px, f.moved_mm.x(), f.moved_mm.y(), f.moved_mm.z(), f.turned_deg, f.ours_jump_px,
+                    f.reference_jump_px);
 #ifdef CADINSPECT_HAVE_VISP
     if (sequence.camera.HasDistortion() || ours_accuracy.frames == 0) {
       std::printf("peer ViSP: skipped (needs a camera without distortion and reference poses)\n");
