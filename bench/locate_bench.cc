@@ -562,7 +562,7 @@ int main(int argc, char** argv) {
     if (std::isfinite(f.detect_one_thread_s)) detect_one.Add(f.detect_one_thread_s);
     recognition.Add(fm);
     o3d_scene.Add(f.open3d_s);
-    for (const char* k : {"crop", "plane", "cluster", "features", "match"}) stage[k].Add(at(k));
+    for (const auto& [k, seconds] : f.stages) stage[k].Add(seconds);
     all_identical = all_identical && f.thread_identical;
   }
   std::printf("| mean | | %.3f | %.3f | %.3f | %.3f | %.3f | %.3f | %s | %.3f |", stage["crop"].Mean(), stage["plane"].Mean(),
@@ -574,6 +574,10 @@ int main(int argc, char** argv) {
               detect_one.v.empty() ? "-" : Fmt(detect_one.Max(), "%.3f").c_str(), recognition.Max());
   if (open3d) std::printf(" %.3f |", o3d_scene.Max());
   std::printf("\n");
+  // The match stage's parts (DetectionResult::seconds' "match: ..." entries), mean per scene.
+  std::printf("\nmatch, by part (seconds per scene, mean)\n| part | seconds |\n|---|---|\n");
+  for (const auto& [k, s] : stage)
+    if (k.rfind("match: ", 0) == 0) std::printf("| %s | %.3f |\n", k.substr(7).c_str(), s.Mean());
 
   std::printf("\nsummary\n");
   std::printf("offline: database_build_s=%.3f reference_top_views_s=%.3f%s\n", database_s, references_s,

@@ -15,6 +15,7 @@
 #include "cadinspect/geometry/mesh_io.h"
 #include "cadinspect/io/json_pose.h"
 #include "cadinspect/locate/experiments.h"
+#include "cadinspect/locate/locate_scoring.h"
 #include "cadinspect/locate/recorded_scene.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/files.h"
@@ -28,7 +29,7 @@ namespace fs = std::filesystem;
 struct Options {
   int simulate = 0, runs = 10, assemblies = 10;
   std::uint64_t seed = 1;
-  std::string cloud, depth, intrinsics, sensor_pose, database, units = "mm";
+  std::string cloud, depth, intrinsics, sensor_pose, database, truth, units = "mm";
   std::vector<std::string> models;
   double max_range_mm = 3000, height_mm = 300;
   bool write_sample = false;
@@ -81,6 +82,14 @@ int RunRecorded(const Options& o) {
     world_from_sensor = ParsePose(JsonNode::Load(o.sensor_pose)["world_from_sensor"]);
     input["sensor_pose"] = o.sensor_pose;
   }
+  std::vector<LocateTruthObject> truth;
+  if (!o.truth.empty()) {
+    truth = ReadLocateTruth(o.truth);
+    for (const LocateTruthObject& t : truth)
+      if (!names.count(TruthModelName(t.model)))
+        throw InputError(o.truth, "objects.model", "expected one of the --model files, got '" + t.model + "'");
+    input["truth"] = o.truth;
+  }
   ModelDatabase database;
   if (!o.database.empty() && fs::exists(o.database)) {
     database = ReadModelDatabase(o.database);
@@ -106,18 +115,26 @@ int RunRecorded(const Options& o) {
   for (std::size_t i = 0; i < r.detection.objects.size(); ++i) {
     const DetectedObject& d = r.detection.objects[i];
     recognised += d.recognised;
-    objects.push_back({{"model", d.name},
-                       {"recognised", d.recognised},
-                       {"message", d.message},
-                       {"world_from_object", PoseToJson(r.world_from_object[i])},
-                       {"sensor_from_object", PoseToJson(r.sensor_from_object[i])},
-                       {"rms_mm", d.rms_mm},
-                       {"scene_explained", d.scene_explained},
-                       {"model_explained", d.model_explained},
-                       {"fitness", std::min(d.scene_explained, d.model_explained)},
-                       {"cluster", d.cluster},
-                       {"points", d.points},
-                       {"centroid_in_world_mm", PointJson(r.table.world_from_table * d.centroid)}});
+    // A recognised object names its model; any other cluster is "unknown", with the
+    // reason (its outcome and message) and, when a model was fitted, that model's best
+    // pose and figures.
+    Json object = {{"model", d.recognised ? d.name : std::string("unknown")},
+                   {"recognised", d.recognised},
+                   {"outcome", d.outcome},
+                   {"message", d.message},
+                   {"cluster", d.cluster},
+                   {"points", d.points},
+                   {"centroid_in_world_mm", PointJson(r.table.world_from_table * d.centroid)}};
+    if (d.model >= 0) {
+      if (!d.recognised) object["best_model"] = d.name;
+      object["world_from_object"] = PoseToJson(r.world_from_object[i]);
+      object["sensor_from_object"] = PoseToJson(r.sensor_from_object[i]);
+      object["rms_mm"] = d.rms_mm;
+      object["scene_explained"] = d.scene_explained;
+      object["model_explained"] = d.model_explained;
+      object["fitness"] = std::min(d.scene_explained, d.model_explained);
+    }
+    objects.push_back(object);
   }
   Json table = {{"found", r.table.found}, {"message", r.table.message}, {"points_in_range", r.table.points_in_range},
                 {"inliers", r.table.inliers}};
@@ -128,8 +145,35 @@ int RunRecorded(const Options& o) {
     table["noise_mm"] = r.detection.noise_mm;
   }
   Json stage_seconds = Json::object();
+  stage_seconds["table frame"] = r.table_seconds;
   for (const auto& [stage, s] : r.detection.seconds) stage_seconds[stage] = s;
   const double total_s = seconds();
+  // Against the truth (FORMATS.md's scoring), in the sensor's frame.
+  Json scoring;
+  LocateScore score;
+  if (!o.truth.empty()) {
+    std::vector<LocatedForScoring> located;
+    std::vector<std::size_t> located_index;  // into the detection's objects
+    for (std::size_t i = 0; i < r.detection.objects.size(); ++i)
+      if (r.detection.objects[i].recognised) {
+        located.push_back({r.detection.objects[i].name, r.sensor_from_object[i]});
+        located_index.push_back(i);
+      }
+    score = ScoreLocate(truth, located, meshes);
+    Json scored = Json::array();
+    for (const ScoredObject& t : score.objects) {
+      Json j = {{"model", t.model}, {"found", t.found}, {"diameter_mm", t.diameter_mm}};
+      if (t.located >= 0) {
+        j["add_s_mm"] = t.add_s_mm;
+        j["object"] = static_cast<int>(located_index[static_cast<std::size_t>(t.located)]);
+      }
+      scored.push_back(j);
+    }
+    Json false_objects = Json::array();
+    for (const int k : score.false_indices) false_objects.push_back(static_cast<int>(located_index[static_cast<std::size_t>(k)]));
+    scoring = {{"truth", o.truth}, {"criterion", "ADD-S < 10 % of the model's diameter"}, {"objects", scored},
+               {"found", score.found()}, {"false_recognitions", score.false_recognitions}, {"false_objects", false_objects}};
+  }
   const Json summary = {{"table_found", r.table.found},
                         {"scene_points", static_cast<int>(cloud.size())},
                         {"clusters", r.detection.clusters},
@@ -140,27 +184,45 @@ int RunRecorded(const Options& o) {
                         {"seconds", total_s},
                         {"stage_seconds", stage_seconds}};
   const fs::path out(o.out);
-  WriteJsonFile(out / "result.json", {{"format", "cadinspect.locate/1"},
-                                      {"input", input},
-                                      {"world_from_sensor", PoseToJson(r.world_from_sensor)},
-                                      {"table", table},
-                                      {"objects", objects},
-                                      {"summary", summary}});
+  Json result = {{"format", "cadinspect.locate/1"},
+                 {"input", input},
+                 {"world_from_sensor", PoseToJson(r.world_from_sensor)},
+                 {"table", table},
+                 {"objects", objects},
+                 {"summary", summary}};
+  if (!o.truth.empty()) result["scoring"] = scoring;
+  WriteJsonFile(out / "result.json", result);
   if (!r.table.found) {
     std::cout << "locate: " << r.table.message << "; nothing located\n";
   } else {
     std::cout << "locate: " << r.table.message << "\n";
     for (std::size_t i = 0; i < r.detection.objects.size(); ++i) {
       const DetectedObject& d = r.detection.objects[i];
-      const Eigen::Vector3d t = r.world_from_object[i].translation();
-      std::cout << std::fixed << std::setprecision(1) << "  object " << i << ": "
-                << (d.recognised ? d.name : "not recognised") << " at (" << t.x() << ", " << t.y() << ", " << t.z()
-                << ") mm; " << d.message << "\n";
+      // At its pose when a model was fitted, else at its points' centroid.
+      const Eigen::Vector3d t =
+          d.model >= 0 ? r.world_from_object[i].translation() : r.table.world_from_table * d.centroid;
+      std::cout << std::fixed << std::setprecision(1) << "  object " << i << ": " << (d.recognised ? d.name : "unknown")
+                << " at (" << t.x() << ", " << t.y() << ", " << t.z() << ") mm; " << d.message << "\n";
     }
     std::cout << "locate: " << recognised << " of " << objects.size() << " objects recognised, " << r.detection.clusters
               << " clusters";
   }
-  std::cout << std::fixed << std::setprecision(1) << " (" << total_s << " s)\nwrote " << (out / "result.json").string() << "\n";
+  std::cout << std::fixed << std::setprecision(1) << " (" << total_s << " s)\n";
+  if (!o.truth.empty()) {
+    std::cout << "truth: " << score.found() << " of " << score.objects.size() << " found (ADD-S < 10 % of the diameter), "
+              << score.false_recognitions << " false recognitions\n";
+    for (const ScoredObject& t : score.objects) {
+      std::cout << "  " << t.model << ": ";
+      if (t.located < 0)
+        std::cout << "not recognised";
+      else
+        std::cout << (t.found ? "found" : "missed") << ", ADD-S " << std::setprecision(1) << t.add_s_mm << " mm ("
+                  << std::setprecision(1) << 100 * t.add_s_mm / t.diameter_mm << " % of " << std::setprecision(0)
+                  << t.diameter_mm << " mm)";
+      std::cout << "\n";
+    }
+  }
+  std::cout << "wrote " << (out / "result.json").string() << "\n";
   return 0;
 }
 
@@ -177,6 +239,9 @@ Action RegisterLocate(CLI::App& app) {
   app.add_option("--model", o->models, "a CAD model to look for (STL, OBJ, PLY or STEP, mm); repeat for each");
   app.add_option("--sensor-pose", o->sensor_pose,
                  "JSON with world_from_sensor (16 numbers): report poses in that world (default: the sensor's frame)");
+  app.add_option("--truth", o->truth,
+                 "truth.json (cadinspect.locate_truth/1): score the objects found (ADD-S, false recognitions)")
+      ->check(CLI::ExistingFile);
   app.add_option("--database", o->database, "model database file: read when it exists (models checked), else built and written");
   app.add_option("--max-range", o->max_range_mm, "ignore points farther from the sensor (mm; 0: none)")->capture_default_str();
   app.add_option("--height", o->height_mm, "look for parts up to this far above the table (mm)")->capture_default_str();

@@ -85,6 +85,44 @@ PointCloud VisibleModelPoints(const Raycaster& model, const Rigid3& world_from_o
   return VoxelDownsample(kept, voxel_mm);
 }
 
+// Why a cluster cannot be one of the parts, "" when it can: "cut by the work area: ...",
+// "floating: ...", "too tall: ..." (the word before the colon is the outcome).
+std::string Inadmissible(const PointCloud& cluster, const PlaneFit& table, const DetectionOptions& options,
+                         double tallest_mm) {
+  char text[200];
+  if (options.work_area_edge_mm > 0) {
+    const Eigen::AlignedBox3f& area = options.crop;
+    const float band = static_cast<float>(options.work_area_edge_mm);
+    int near_side = 0;
+    for (const Eigen::Vector3f& p : cluster.points)
+      near_side += p.x() < area.min().x() + band || p.x() > area.max().x() - band || p.y() < area.min().y() + band ||
+                   p.y() > area.max().y() - band;
+    if (near_side > 0) {
+      std::snprintf(text, sizeof text, "cut by the work area: %d of its %zu points within %.0f mm of the work area's sides",
+                    near_side, cluster.size(), options.work_area_edge_mm);
+      return text;
+    }
+  }
+  if (!table.found) return "";
+  double low = std::numeric_limits<double>::infinity(), high = -low;
+  for (const Eigen::Vector3f& p : cluster.points) {
+    low = std::min(low, table.SignedDistance(p));
+    high = std::max(high, table.SignedDistance(p));
+  }
+  if (options.max_float_mm > 0 && low > options.max_float_mm) {
+    std::snprintf(text, sizeof text, "floating: its lowest point is %.0f mm above the table (a part rests on it: at most %.0f mm)",
+                  low, options.max_float_mm);
+    return text;
+  }
+  const double max_height = options.max_height_mm != 0 ? options.max_height_mm : tallest_mm + options.inlier_mm;
+  if (max_height > 0 && high > max_height) {
+    std::snprintf(text, sizeof text, "too tall: it reaches %.0f mm above the table, higher than any model can stand (%.0f mm)",
+                  high, max_height);
+    return text;
+  }
+  return "";
+}
+
 }  // namespace
 
 void DetectionOptions::Check() const {
@@ -97,6 +135,7 @@ void DetectionOptions::Check() const {
   if (!(inlier_mm > 0)) throw InputError("<options>", "inlier_mm", "expected > 0");
   if (!(min_score > 0 && min_score <= 1)) throw InputError("<options>", "min_score", "expected 0 < min_score <= 1");
   if (!(polish_below >= 0 && polish_below <= 1)) throw InputError("<options>", "polish_below", "expected 0..1");
+  if (!(polish_within >= 0 && polish_within <= 1)) throw InputError("<options>", "polish_within", "expected 0..1");
   if (!(max_rms_mm > 0)) throw InputError("<options>", "max_rms_mm", "expected > 0");
   if (!(max_rms_noise > 0)) throw InputError("<options>", "max_rms_noise", "expected > 0");
   if (!(touching_scene_share > 0 && touching_scene_share <= 1))
@@ -106,10 +145,15 @@ void DetectionOptions::Check() const {
   if (!(quick_correspondence_mm > 0)) throw InputError("<options>", "quick_correspondence_mm", "expected > 0");
   if (quick_points < 10) throw InputError("<options>", "quick_points", "expected >= 10");
   if (quick_icp_iterations < 1) throw InputError("<options>", "quick_icp_iterations", "expected >= 1");
+  if (full_evaluation_batch < 0) throw InputError("<options>", "full_evaluation_batch", "expected >= 0 (0: all at once)");
   if (max_full_evaluations < 1) throw InputError("<options>", "max_full_evaluations", "expected >= 1");
   if (perturb_steps < 0 || perturb_steps > 10) throw InputError("<options>", "perturb_steps", "expected 0..10");
   if (reverse_icp_rounds < 0 || reverse_icp_rounds > 20) throw InputError("<options>", "reverse_icp_rounds", "expected 0..20");
   if (!(perturb_yaw_deg > 0 && perturb_yaw_deg <= 45)) throw InputError("<options>", "perturb_yaw_deg", "expected 0..45 degrees");
+  if (!(work_area_edge_mm >= 0)) throw InputError("<options>", "work_area_edge_mm", "expected >= 0");
+  if (!(max_float_mm >= 0)) throw InputError("<options>", "max_float_mm", "expected >= 0");
+  if (!std::isfinite(max_height_mm)) throw InputError("<options>", "max_height_mm", "expected a number");
+  if (!(max_rest_gap_mm >= 0)) throw InputError("<options>", "max_rest_gap_mm", "expected >= 0");
   if (max_objects_per_cluster < 1) throw InputError("<options>", "max_objects_per_cluster", "expected >= 1");
   if (!(absorb_share > 0 && absorb_share <= 1)) throw InputError("<options>", "absorb_share", "expected 0..1");
 }
@@ -119,7 +163,9 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
   options.Check();
   CADINSPECT_CHECK(meshes.size() == db.models.size()) << "one mesh per database model";
   DetectionResult out;
-  for (const char* stage : {"crop", "plane", "cluster", "features", "match"}) out.seconds[stage] = 0;
+  for (const char* stage : {"crop", "plane", "cluster", "features", "match", "match: SAC-IA", "match: starts' short ICP",
+                            "match: full ICP and scores", "match: half turns", "match: polish and restarts"})
+    out.seconds[stage] = 0;
   out.scene_points = static_cast<int>(scene.size());
   auto t = Clock::now();
   const PointCloud cropped = CropToBox(scene, options.crop);
@@ -155,6 +201,13 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
     alone.AddPart(part);
     model_raycasters.push_back(std::make_unique<Raycaster>(alone));
   }
+  // The tallest a part can stand: the largest model's diameter (its box's diagonal).
+  double tallest_mm = 0;
+  for (const DatabaseModel& m : db.models) {
+    Eigen::AlignedBox3f box;
+    for (const Eigen::Vector3f& q : m.surface.points) box.extend(q);
+    if (!box.isEmpty()) tallest_mm = std::max(tallest_mm, static_cast<double>(box.diagonal().norm()));
+  }
   const Eigen::Vector3f eye = viewpoint.cast<float>();
   std::vector<RegistrationTarget> surfaces;
   for (const DatabaseModel& m : db.models) surfaces.emplace_back(m.surface);
@@ -178,6 +231,19 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       }
     }
     if (absorbed) continue;
+    // What cannot be a part is not matched (issue 19): a cluster cut by the work area's
+    // sides (an object standing beyond it; the cut leaves a flat face that fits a box),
+    // one that floats above the table, one taller than any model.
+    if (const std::string why = Inadmissible(remaining, out.table, options, tallest_mm); !why.empty()) {
+      DetectedObject object;
+      object.cluster = static_cast<int>(c);
+      object.points = static_cast<int>(remaining.size());
+      object.centroid = remaining.Centroid();
+      object.outcome = why.substr(0, why.find(':'));
+      object.message = "unknown: " + why;
+      out.objects.push_back(object);
+      continue;
+    }
     for (int round = 0; round < options.max_objects_per_cluster && static_cast<int>(remaining.size()) >= options.cluster.min_points; ++round) {
       t = Clock::now();
       PointCloud cluster = remaining;
@@ -265,28 +331,24 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
         Rigid3 world_from_object;
         double scene = 0, rms = 0;
       };
-      std::vector<Start> starts;
       const Eigen::Vector3d centroid = cluster.Centroid();
       const Eigen::Vector3d sight = (centroid - viewpoint).normalized();
       const Eigen::Vector3d up = std::abs(sight.z()) > 0.95 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
       const Rigid3 world_from_scene_cam = Rigid3::LookAt(viewpoint, centroid, up).Inverse();
-      std::vector<std::vector<Start>> of_view(k);
-      tbb::parallel_for(std::size_t{0}, k, [&](std::size_t i) {
-        const int v = nearest[i].second;
-        const ModelView& view = db.views[static_cast<std::size_t>(v)];
-        SacIaOptions sac = options.sac_ia;
-        sac.seed = options.sac_ia.seed + 7919 * static_cast<std::uint64_t>(v);
-        const Registration initial = SacIa(view.cloud, view.fpfh, cluster, fpfh, sac);
-        if (initial.converged) of_view[i].push_back({view.model, v, initial.target_from_source});
-        const Eigen::Vector3d view_centroid = view.cloud.Centroid();
-        for (int r = 0; r < options.roll_starts; ++r) {
-          const Rigid3 roll = Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), 2 * kHalfTurn * r / options.roll_starts);
-          Rigid3 world_from_object = world_from_scene_cam * roll * view.cam_from_model;
-          world_from_object = Rigid3::Translation(centroid - world_from_object * view_centroid) * world_from_object;
-          of_view[i].push_back({view.model, v, world_from_object});
-        }
-      });
-      for (const std::vector<Start>& some : of_view) starts.insert(starts.end(), some.begin(), some.end());
+      auto phase = Clock::now();
+      const auto lap = [&](const char* stage) {
+        out.seconds[stage] += Since(phase);
+        phase = Clock::now();
+      };
+      IcpOptions quick = options.icp;
+      quick.max_iterations = options.quick_icp_iterations;
+      quick.max_correspondence_mm = options.quick_correspondence_mm;  // starts may be a few cm off
+      const int stride = std::max(1, static_cast<int>(cluster.size()) / options.quick_points);
+      std::vector<int> picked;
+      for (int i = 0; i < static_cast<int>(cluster.size()); i += stride) picked.push_back(i);
+      const PointCloud sample = cluster.Subset(picked);
+      const RegistrationTarget cluster_target(cluster);
+      std::vector<Start> resting;
       // Beyond the paper: the object rests on the table, so also start from each model
       // lying on each face of its box (upright, upside down, on its four sides) at
       // yaw_starts turns about the table's normal, over the cluster's centroid.
@@ -300,8 +362,28 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
             Eigen::AngleAxisd(-kHalfTurn / 2, Eigen::Vector3d::UnitY()).toRotationMatrix(),
             Eigen::AngleAxisd(kHalfTurn / 2, Eigen::Vector3d::UnitX()).toRotationMatrix(),
             Eigen::AngleAxisd(-kHalfTurn / 2, Eigen::Vector3d::UnitX()).toRotationMatrix()};
+        // The cluster's top above the table (a high quantile: flying pixels above it), which
+        // a model resting on a face must reach (within rest_height_tolerance_mm: the
+        // sensor's noise and bias, a top it sees only in part).
+        std::vector<double> heights;
+        for (const Eigen::Vector3f& p : cluster.points) heights.push_back(out.table.SignedDistance(p));
+        double top = 0;
+        if (!heights.empty()) {
+          const std::size_t q = std::min(heights.size() - 1, static_cast<std::size_t>(0.99 * static_cast<double>(heights.size())));
+          std::nth_element(heights.begin(), heights.begin() + static_cast<long>(q), heights.end());
+          top = heights[q];
+        }
         for (std::size_t m = 0; m < db.models.size(); ++m)
-          for (const Eigen::Matrix3d& face : faces)
+          for (const Eigen::Matrix3d& face : faces) {
+            if (options.rest_height_tolerance_mm > 0) {
+              double low = std::numeric_limits<double>::infinity(), high = -low;
+              for (const Eigen::Vector3f& q : db.models[m].surface.points) {
+                const double h = n.dot(to_table * face * q.cast<double>());
+                low = std::min(low, h);
+                high = std::max(high, h);
+              }
+              if (std::abs(high - low - top) > options.rest_height_tolerance_mm) continue;
+            }
             for (int yaw = 0; yaw < options.yaw_starts; ++yaw) {
               const Eigen::Matrix3d rotation =
                   to_table * Eigen::AngleAxisd(2 * kHalfTurn * yaw / options.yaw_starts, Eigen::Vector3d::UnitZ()) * face;
@@ -317,28 +399,25 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
               mean /= static_cast<double>(std::max<std::size_t>(1, surface.size()));
               Eigen::Vector3d t = centroid - mean;
               t -= n * (n.dot(t) + out.table.offset + low);  // rest on the plane: n.(R q + t) + offset = 0 at the lowest q
-              starts.push_back({static_cast<int>(m), -1, Rigid3(rotation, t)});
+              resting.push_back({static_cast<int>(m), -1, Rigid3(rotation, t)});
             }
+          }
       }
       // Rank the starts after a short ICP of a subsample of the cluster, by the smaller of
       // the scene share and the share of the model's points facing the camera (above the
       // table) that have a cluster point near them (no occlusion test: cheap, and
       // consistent between poses).
-      IcpOptions quick = options.icp;
-      quick.max_iterations = options.quick_icp_iterations;
-      quick.max_correspondence_mm = options.quick_correspondence_mm;  // starts may be a few cm off
-      const int stride = std::max(1, static_cast<int>(cluster.size()) / options.quick_points);
-      std::vector<int> picked;
-      for (int i = 0; i < static_cast<int>(cluster.size()); i += stride) picked.push_back(i);
-      const PointCloud sample = cluster.Subset(picked);
-      const RegistrationTarget cluster_target(cluster);
+      const auto try_starts = [&](std::vector<Start> starts) {
       tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) {
         Start& start = starts[s];
         const DatabaseModel& model = db.models[static_cast<std::size_t>(start.model)];
         const Registration r = Icp(sample, surfaces[static_cast<std::size_t>(start.model)], start.world_from_object.Inverse(), quick);
         start.world_from_object = r.target_from_source.Inverse();
         PointCloud facing;
-        for (std::size_t q = 0; q < model.surface.size(); q += 4) {
+        // On an even subsample of quick_points x 4 of the model's surface points (a share needs no more).
+        const std::size_t step =
+            std::max<std::size_t>(1, model.surface.size() / (4 * static_cast<std::size_t>(options.quick_points)));
+        for (std::size_t q = 0; q < model.surface.size(); q += step) {
           const Eigen::Vector3d p = start.world_from_object * model.surface.points[q].cast<double>();
           const Eigen::Vector3d nq = start.world_from_object.Rotate(model.surface.normals[q].cast<double>());
           if (nq.dot(viewpoint - p) <= 0) continue;
@@ -349,6 +428,7 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
         start.scene = std::min(r.inlier_fraction, facing.empty() ? 0.0 : seen.inlier_fraction);
         start.rms = r.rms_mm;
       });
+      lap("match: starts' short ICP");
       std::stable_sort(starts.begin(), starts.end(), [](const Start& a, const Start& b) {
         return a.scene != b.scene ? a.scene > b.scene : a.rms < b.rms;
       });
@@ -366,10 +446,60 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
         kept.push_back(start.world_from_object);
         chosen.push_back(&start);
       }
-      for (const Candidate& candidate : each(chosen.size(), [&](std::size_t i) {
-             return evaluate(chosen[i]->model, chosen[i]->world_from_object, chosen[i]->view);
-           }))
-        consider(candidate);
+      // In rank order, full_evaluation_batch at a time (a fixed number: the same answer
+      // at any thread count), until one scores polish_below or more: the right pose of
+      // the right model is then found, and the later starts only repeat it worse.
+      const std::size_t batch =
+          options.full_evaluation_batch > 0 ? static_cast<std::size_t>(options.full_evaluation_batch) : std::max<std::size_t>(1, chosen.size());
+      for (std::size_t from = 0; from < chosen.size(); from += batch) {
+        const std::size_t n = std::min(batch, chosen.size() - from);
+        for (const Candidate& candidate : each(n, [&](std::size_t i) {
+               const Start& start = *chosen[from + i];
+               return evaluate(start.model, start.world_from_object, start.view);
+             }))
+          consider(candidate);
+        if (options.full_evaluation_batch > 0 && best.ok && best.score() >= options.polish_below) break;
+      }
+      };
+      // SAC-IA from each candidate view (the paper), and the view's own orientation turned
+      // about the line of sight in roll_starts steps, centred on the cluster.
+      const auto sac_ia_starts = [&] {
+        std::vector<std::vector<Start>> of_view(k);
+        tbb::parallel_for(std::size_t{0}, k, [&](std::size_t i) {
+          const int v = nearest[i].second;
+          const ModelView& view = db.views[static_cast<std::size_t>(v)];
+          SacIaOptions sac = options.sac_ia;
+          sac.seed = options.sac_ia.seed + 7919 * static_cast<std::uint64_t>(v);
+          const Registration initial = SacIa(view.cloud, view.fpfh, cluster, fpfh, sac);
+          if (initial.converged) of_view[i].push_back({view.model, v, initial.target_from_source});
+          const Eigen::Vector3d view_centroid = view.cloud.Centroid();
+          for (int r = 0; r < options.roll_starts; ++r) {
+            const Rigid3 roll = Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), 2 * kHalfTurn * r / options.roll_starts);
+            Rigid3 world_from_object = world_from_scene_cam * roll * view.cam_from_model;
+            world_from_object = Rigid3::Translation(centroid - world_from_object * view_centroid) * world_from_object;
+            of_view[i].push_back({view.model, v, world_from_object});
+          }
+        });
+        std::vector<Start> starts;
+        for (const std::vector<Start>& some : of_view) starts.insert(starts.end(), some.begin(), some.end());
+        lap("match: SAC-IA");
+        return starts;
+      };
+      // The resting starts first (a part lies on the table); SAC-IA's only when they
+      // recognise nothing (a part fallen on an edge, leaning on another). Without
+      // sac_ia_fallback, all starts together (SAC-IA's first), as before issue 19.
+      if (options.sac_ia_fallback && !resting.empty()) {
+        try_starts(std::move(resting));
+        if (!(best.ok && best.score() >= options.min_score)) {
+          lap("match: full ICP and scores");
+          try_starts(sac_ia_starts());
+        }
+      } else {
+        std::vector<Start> starts = sac_ia_starts();
+        starts.insert(starts.end(), resting.begin(), resting.end());
+        try_starts(std::move(starts));
+      }
+      lap("match: full ICP and scores");
       // Nearly symmetric parts: the best pose turned half a turn about each of the
       // object's axes (through the cluster's centroid) may fit better. `turned` holds the
       // best pose and its half turns.
@@ -389,6 +519,7 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
           turned.push_back(candidate);
       }
       for (std::size_t i = 1; i < turned.size(); ++i) consider(turned[i]);
+      lap("match: half turns");
       // A best pose short of polish_below may sit in a local minimum of the ICP a few
       // millimetres or degrees off the truth (part B with its pocket walls half lost: the
       // ICP from the true pose stays there, from 4 mm / 4 degrees off it ends at 0.75); so
@@ -396,10 +527,13 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       // the scene explained, half the model). Polish them all; if the best is still short
       // of min_score, restart from it turned about the table's normal through the cluster's
       // centroid.
-      if (best.ok && best.score() < options.polish_below)
+      // Only a near miss: a pose explaining far less (another object) has no local minimum
+      // of the right model to leave.
+      const bool near_miss = best.ok && best.score() >= options.min_score - options.polish_within;
+      if (near_miss && best.score() < options.polish_below)
         for (const Candidate& candidate : each(turned.size(), [&](std::size_t i) { return polish(turned[i]); }))
           consider(candidate);
-      if (options.perturb_steps > 0 && best.ok && best.score() < options.min_score && out.table.found) {
+      if (options.perturb_steps > 0 && near_miss && best.score() < options.min_score && out.table.found) {
         const Candidate found = best;
         const Eigen::Vector3d centroid = cluster.Centroid();
         // Trial i: step i / 2 + 1, negative for even i.
@@ -411,12 +545,14 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
              }))
           consider(candidate);
       }
+      lap("match: polish and restarts");
       out.seconds["match"] += Since(t);
       DetectedObject object;
       object.cluster = static_cast<int>(c);
       object.points = static_cast<int>(cluster.size());
       object.centroid = cluster.Centroid();
       if (!best.ok) {
+        object.outcome = "no alignment";
         object.message = "not recognised: no initial alignment converged";
         out.objects.push_back(object);
         break;
@@ -429,11 +565,33 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       object.model_explained = best.model_share;
       object.view = best.view;
       const double max_rms = out.noise_mm > 0 ? std::min(options.max_rms_mm, options.max_rms_noise * out.noise_mm) : options.max_rms_mm;
-      object.recognised = best.score() >= options.min_score && best.rms <= max_rms;
-      char figures[160];
+      const bool fits = best.score() >= options.min_score && best.rms <= max_rms;
+      // A part rests on the table: the model's lowest point at the pose lies on its plane
+      // (within max_rest_gap_mm: the sensor's bias and the plane's noise).
+      double gap = 0;
+      if (out.table.found && options.max_rest_gap_mm > 0) {
+        double low = std::numeric_limits<double>::infinity();
+        const PointCloud& surface = db.models[static_cast<std::size_t>(best.model)].surface;
+        for (const Eigen::Vector3f& q : surface.points)
+          low = std::min(low, static_cast<double>(
+                                  out.table.SignedDistance((best.world_from_object * q.cast<double>()).cast<float>())));
+        if (!surface.empty()) gap = low;
+      }
+      const bool rests = std::abs(gap) <= options.max_rest_gap_mm || options.max_rest_gap_mm == 0 || !out.table.found;
+      object.recognised = fits && rests;
+      object.outcome = object.recognised ? "recognised" : fits ? "not resting" : "poor fit";
+      char figures[220];
       std::snprintf(figures, sizeof figures, "scene explained %.2f, model explained %.2f, RMS %.2f mm", best.scene,
                     best.model_share, best.rms);
-      object.message = (object.recognised ? std::string("") : std::string("not recognised (best: ") + object.name + "): ") + figures;
+      std::string why;
+      if (fits && !rests) {
+        char text[120];
+        std::snprintf(text, sizeof text, "; its lowest point %.0f mm %s the table (at most %.0f mm)", std::abs(gap),
+                      gap > 0 ? "above" : "below", options.max_rest_gap_mm);
+        why = text;
+      }
+      object.message =
+          (object.recognised ? std::string("") : std::string("not recognised (best: ") + object.name + "): ") + figures + why;
       if (!object.recognised) {
         out.objects.push_back(object);
         break;

@@ -40,10 +40,13 @@ struct DetectionOptions {
   SacIaOptions sac_ia;
   int roll_starts = 0;              // beyond SAC-IA: each candidate view also turned about the line of sight
   int yaw_starts = 12;              // beyond the paper: the models resting on each box face, turned in these steps
+  double rest_height_tolerance_mm = 15;  // ... on the faces whose height above the table is the cluster's top within this (0: all faces)
+  bool sac_ia_fallback = true;      // SAC-IA's starts only when the resting starts recognise nothing (false: always, with them)
   int quick_icp_iterations = 12;    // ICP on every start, to rank them
-  int quick_points = 200;           // of a subsample of the cluster this large
+  int quick_points = 100;           // of a subsample of the cluster this large
   double quick_correspondence_mm = 25;  // and pairs this far apart (the starts may be centimetres off)
-  int max_full_evaluations = 8;     // best starts per model given the full ICP and both scores
+  int max_full_evaluations = 8;     // best starts per model given the full ICP and both scores,
+  int full_evaluation_batch = 2;    // this many at a time in rank order, until one scores polish_below (0: all)
   IcpOptions icp;
   double inlier_mm = 5.0;           // a point within this of the other cloud is explained
   double min_score = 0.8;           // both ways (see above)
@@ -56,7 +59,14 @@ struct DetectionOptions {
   bool try_half_turns = true;       // also try the best pose turned 180 degrees about each object axis
   double polish_below = 0.95;       // a best pose scoring below this (right ones score about 0.97-1): it and its
                                     // half turns get reverse_icp_rounds
+  double polish_within = 0.25;      // ... when it scores at least min_score less this (a near miss; 1: always)
   int reverse_icp_rounds = 3;       // rounds of model-to-scene ICP, each followed by the forward ICP
+  // Beyond the paper (issue 19): what cannot be one of the parts is not matched, and is
+  // reported unknown with the reason. The crop box is the work area.
+  double work_area_edge_mm = 6;     // a cluster with points this near the work area's sides is cut by them (0: off)
+  double max_float_mm = 30;         // a cluster whose lowest point lies higher above the table rests on nothing there (0: off)
+  double max_height_mm = 0;         // a cluster reaching higher is no part (0: the largest model's diameter plus inlier_mm; < 0: off)
+  double max_rest_gap_mm = 20;      // a model's lowest point at its pose farther than this from the table plane: it does not rest there (0: off)
   int perturb_steps = 2;            // a best pose below min_score: restarts turned +-k * perturb_yaw_deg (k = 1..steps)
   double perturb_yaw_deg = 5;       // about the table's normal (0 steps: none)
   void Check() const;
@@ -64,6 +74,11 @@ struct DetectionOptions {
 
 struct DetectedObject {
   bool recognised = false;
+  // "recognised"; else why the cluster is unknown: "cut by the work area", "floating",
+  // "too tall" (not matched: it cannot be one of the parts), "not resting" (the best
+  // model's pose does not rest on the table), "poor fit" (no model explains it well both
+  // ways), "no alignment".
+  std::string outcome = "no alignment";
   std::string message;            // why not, or the figures
   int model = -1;                 // database model index
   std::string name;
@@ -81,7 +96,10 @@ struct DetectionResult {
   double noise_mm = 0;  // RMS of the table's points about its plane, at the database's density
   int scene_points = 0, cropped_points = 0, object_points = 0, clusters = 0;
   std::vector<DetectedObject> objects;
-  std::map<std::string, double> seconds;  // crop, plane, cluster, features, match
+  // crop, plane, cluster, features, match; and match's parts: "match: SAC-IA", "match:
+  // starts' short ICP", "match: full ICP and scores", "match: half turns", "match: polish
+  // and restarts"
+  std::map<std::string, double> seconds;
 };
 
 // `meshes[i]` is the mesh of database model i (for the model-explained score);

@@ -21,7 +21,11 @@
 
 #include <tbb/global_control.h>
 
+#include <Eigen/Eigenvalues>
+#include <Eigen/SVD>
+
 #include <cmath>
+#include <limits>
 #include <cstdlib>
 #include <cstring>
 #include <mutex>
@@ -299,13 +303,23 @@ void EstimateNormals(PointCloud* cloud, double radius_mm, const Eigen::Vector3f&
 void PlaneOptions::Check() const {
   if (!(distance_mm > 0)) throw InputError("<options>", "plane.distance_mm", "expected > 0");
   if (max_iterations < 1) throw InputError("<options>", "plane.max_iterations", "expected >= 1");
+  if (max_ransac_points != 0 && max_ransac_points < 100)
+    throw InputError("<options>", "plane.max_ransac_points", "expected 0 (all) or >= 100");
 }
 
 PlaneFit FitPlaneRansac(const PointCloud& cloud, const PlaneOptions& options, const Eigen::Vector3d& up) {
   options.Check();
   PlaneFit fit;
   if (cloud.size() < 3) return fit;
-  XyzCloud::Ptr xyz = ToXyz(cloud);
+  // RANSAC on an even subsample of a large cloud: each hypothesis is counted on every
+  // point, and a few thousand points rank the planes as well as all of them.
+  const std::size_t stride =
+      options.max_ransac_points > 0 && cloud.size() > static_cast<std::size_t>(options.max_ransac_points)
+          ? (cloud.size() + options.max_ransac_points - 1) / static_cast<std::size_t>(options.max_ransac_points)
+          : 1;
+  PointCloud subsample;
+  for (std::size_t i = 0; i < cloud.size(); i += stride) subsample.points.push_back(cloud.points[i]);
+  XyzCloud::Ptr xyz = ToXyz(stride == 1 ? cloud : subsample);
   pcl::SACSegmentation<pcl::PointXYZ> segmentation;
   segmentation.setOptimizeCoefficients(true);
   segmentation.setModelType(pcl::SACMODEL_PLANE);
@@ -323,6 +337,34 @@ PlaneFit FitPlaneRansac(const PointCloud& cloud, const PlaneOptions& options, co
   if (!(norm > 0)) return fit;
   n /= norm;
   d /= norm;
+  if (stride > 1) {
+    // The plane refitted (least squares) to every point of the cloud within the distance
+    // of the subsample's, as PCL optimises it on its inliers.
+    const auto within = [&](const Eigen::Vector3d& normal, double offset) {
+      std::vector<int> in;
+      for (std::size_t i = 0; i < cloud.size(); ++i)
+        if (std::abs(normal.dot(cloud.points[i].cast<double>()) + offset) <= options.distance_mm)
+          in.push_back(static_cast<int>(i));
+      return in;
+    };
+    const std::vector<int> near = within(n, d);
+    if (near.size() < 3) return fit;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const int i : near) mean += cloud.points[static_cast<std::size_t>(i)].cast<double>();
+    mean /= static_cast<double>(near.size());
+    Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+    for (const int i : near) {
+      const Eigen::Vector3d q = cloud.points[static_cast<std::size_t>(i)].cast<double>() - mean;
+      scatter += q * q.transpose();
+    }
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(scatter);
+    Eigen::Vector3d refined = solver.eigenvectors().col(0);
+    if (refined.dot(n) < 0) refined = -refined;
+    n = refined;
+    d = -n.dot(mean);
+    inliers.indices.clear();
+    for (const int i : within(n, d)) inliers.indices.push_back(i);
+  }
   if (n.dot(up) < 0) {
     n = -n;
     d = -d;
@@ -505,11 +547,9 @@ Registration MeasureFit(const PointCloud& source, const PointCloud& target, cons
   return MeasureFit(source, RegistrationTarget(target), target_from_source, max_distance_mm);
 }
 
-Registration SacIa(const PointCloud& source, const std::vector<Fpfh>& source_fpfh, const PointCloud& target,
-                   const std::vector<Fpfh>& target_fpfh, const SacIaOptions& options) {
-  options.Check();
-  CADINSPECT_CHECK(source_fpfh.size() == source.size() && target_fpfh.size() == target.size())
-      << "one FPFH per point";
+// PCL's SampleConsensusInitialAlignment (the paper's).
+Registration SacIaPcl(const PointCloud& source, const std::vector<Fpfh>& source_fpfh, const PointCloud& target,
+                      const std::vector<Fpfh>& target_fpfh, const SacIaOptions& options) {
   Registration r;
   if (source.size() < 3 || target.size() < 3) return r;
   XyzCloud::Ptr src = ToXyz(source), tgt = ToXyz(target);
@@ -543,15 +583,155 @@ Registration SacIa(const PointCloud& source, const std::vector<Fpfh>& source_fpf
   return r;
 }
 
+namespace {
+
+// SplitMix64: a small, fast generator with a 64-bit state; one per call, so that calls on
+// different threads neither share nor lock anything.
+struct SplitMix {
+  std::uint64_t state;
+  std::uint64_t Next() {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  std::size_t Below(std::size_t n) { return static_cast<std::size_t>(Next() % n); }
+};
+
+// The rigid motion taking `from` onto `to` in the least-squares sense (Kabsch/Umeyama,
+// no scale); false when degenerate.
+bool RigidFromPairs(const std::vector<Eigen::Vector3d>& from, const std::vector<Eigen::Vector3d>& to, Rigid3* out) {
+  const std::size_t n = from.size();
+  Eigen::Vector3d mf = Eigen::Vector3d::Zero(), mt = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) {
+    mf += from[i];
+    mt += to[i];
+  }
+  mf /= static_cast<double>(n);
+  mt /= static_cast<double>(n);
+  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
+  for (std::size_t i = 0; i < n; ++i) h += (from[i] - mf) * (to[i] - mt).transpose();
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  if (!(svd.singularValues()(1) > 1e-9)) return false;  // collinear
+  Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+  if ((svd.matrixV() * svd.matrixU().transpose()).determinant() < 0) d(2, 2) = -1;
+  const Eigen::Matrix3d rotation = svd.matrixV() * d * svd.matrixU().transpose();
+  if (!rotation.allFinite()) return false;
+  *out = Rigid3::FromNoisyRotation(rotation, mt - rotation * mf);
+  return true;
+}
+
+}  // namespace
+
+// SAC-IA (Rusu et al. 2009) as PCL runs it, with a generator of its own: each iteration
+// draws `samples` source points at least min_sample_distance_mm apart, gives each one of
+// its correspondence_randomness nearest target points in FPFH space at random, takes the
+// rigid motion of those pairs, and scores it by the truncated squared distance of every
+// moved source point to its nearest target point (min(d^2, t^2) / t^2, t =
+// max_correspondence_mm); the lowest score wins. The sum stops as soon as it exceeds the
+// best so far (the same winner, sooner).
+Registration SacIaOwn(const PointCloud& source, const std::vector<Fpfh>& source_fpfh, const PointCloud& target,
+                      const std::vector<Fpfh>& target_fpfh, const SacIaOptions& options) {
+  Registration r;
+  const std::size_t n_source = source.size(), n_target = target.size();
+  if (n_source < static_cast<std::size_t>(options.samples) || n_target < 3) return r;
+  // The target's features in a kd-tree; each source point's nearest ones, on demand.
+  constexpr int kBins = 33;
+  std::vector<float> features(n_target * kBins);
+  for (std::size_t i = 0; i < n_target; ++i) std::copy(target_fpfh[i].begin(), target_fpfh[i].end(), &features[i * kBins]);
+  flann::KDTreeSingleIndex<SerialL2> feature_index(flann::Matrix<float>(features.data(), n_target, kBins),
+                                                   flann::KDTreeSingleIndexParams(15));
+  feature_index.buildIndex();
+  const std::size_t k = std::min<std::size_t>(static_cast<std::size_t>(options.correspondence_randomness), n_target);
+  std::vector<std::vector<std::size_t>> similar(n_source);
+  auto similar_to = [&](std::size_t i) -> const std::vector<std::size_t>& {
+    if (similar[i].empty()) {
+      std::vector<float> query(source_fpfh[i].begin(), source_fpfh[i].end());
+      std::vector<std::size_t> found(k);
+      std::vector<float> distances(k);
+      flann::Matrix<std::size_t> found_m(found.data(), 1, k);
+      flann::Matrix<float> distances_m(distances.data(), 1, k);
+      feature_index.knnSearch(flann::Matrix<float>(query.data(), 1, kBins), found_m, distances_m, k,
+                              flann::SearchParams(-1, 0.0f, true));
+      similar[i] = found;
+    }
+    return similar[i];
+  };
+  SerialKdTree<pcl::PointXYZ> tree;
+  tree.setInputCloud(ToXyz(target));
+  SplitMix random{options.seed * 0x9E3779B97F4A7C15ull + 0x632BE59BD9B4E019ull};
+  const double threshold = options.max_correspondence_mm * options.max_correspondence_mm;
+  double best_error = std::numeric_limits<double>::infinity();
+  Rigid3 best;
+  std::vector<std::size_t> picked;
+  std::vector<Eigen::Vector3d> from, to;
+  pcl::Indices index(1);
+  std::vector<float> squared(1);
+  double min_distance = options.min_sample_distance_mm;
+  for (int iteration = 0; iteration < options.max_iterations; ++iteration) {
+    // Samples far enough apart (the spacing halves after 3 n fruitless draws, as PCL's).
+    picked.clear();
+    std::size_t fruitless = 0;
+    while (picked.size() < static_cast<std::size_t>(options.samples)) {
+      const std::size_t candidate = random.Below(n_source);
+      bool valid = true;
+      for (const std::size_t p : picked)
+        if (p == candidate || (source.points[p] - source.points[candidate]).norm() < min_distance) {
+          valid = false;
+          break;
+        }
+      if (valid) {
+        picked.push_back(candidate);
+        fruitless = 0;
+      } else if (++fruitless >= 3 * n_source) {
+        min_distance *= 0.5;
+        fruitless = 0;
+      }
+    }
+    from.clear();
+    to.clear();
+    for (const std::size_t p : picked) {
+      const std::vector<std::size_t>& near = similar_to(p);
+      from.push_back(source.points[p].cast<double>());
+      to.push_back(target.points[near[random.Below(near.size())]].cast<double>());
+    }
+    Rigid3 motion;
+    if (!RigidFromPairs(from, to, &motion)) continue;
+    double error = 0;
+    for (std::size_t i = 0; i < n_source && error < best_error; ++i) {
+      pcl::PointXYZ q;
+      q.getVector3fMap() = (motion * source.points[i].cast<double>()).cast<float>();
+      tree.nearestKSearch(q, 1, index, squared);
+      error += std::min(1.0, static_cast<double>(squared[0]) / threshold);
+    }
+    if (error < best_error) {
+      best_error = error;
+      best = motion;
+    }
+  }
+  if (!std::isfinite(best_error)) return r;
+  r = MeasureFit(source, target, best, options.max_correspondence_mm);
+  return r;
+}
+
+Registration SacIa(const PointCloud& source, const std::vector<Fpfh>& source_fpfh, const PointCloud& target,
+                   const std::vector<Fpfh>& target_fpfh, const SacIaOptions& options) {
+  options.Check();
+  CADINSPECT_CHECK(source_fpfh.size() == source.size() && target_fpfh.size() == target.size())
+      << "one FPFH per point";
+  return options.pcl ? SacIaPcl(source, source_fpfh, target, target_fpfh, options)
+                     : SacIaOwn(source, source_fpfh, target, target_fpfh, options);
+}
+
 void IcpOptions::Check() const {
   if (max_iterations < 1) throw InputError("<options>", "icp.max_iterations", "expected >= 1");
   if (!(max_correspondence_mm > 0)) throw InputError("<options>", "icp.max_correspondence_mm", "expected > 0");
   if (!(transformation_epsilon >= 0)) throw InputError("<options>", "icp.transformation_epsilon", "expected >= 0");
 }
 
-Registration Icp(const PointCloud& source, const RegistrationTarget& target, const Rigid3& initial,
-                 const IcpOptions& options) {
-  options.Check();
+// PCL's IterativeClosestPoint(WithNormals), one iteration a call.
+Registration IcpPcl(const PointCloud& source, const RegistrationTarget& target, const Rigid3& initial,
+                    const IcpOptions& options) {
   Registration r;
   r.target_from_source = initial;
   if (source.size() < 3 || target.cloud().size() < 3 || !initial.matrix().allFinite()) return r;
@@ -597,6 +777,86 @@ Registration Icp(const PointCloud& source, const RegistrationTarget& target, con
   r = MeasureFit(source, target, ToRigid(current), options.max_correspondence_mm);
   r.converged = converged;
   return r;
+}
+
+// ICP of our own: each iteration pairs every moved source point with its nearest target
+// point within max_correspondence_mm and takes the step that minimises the pairs'
+// point-to-plane distances (the linearised least squares PCL's point-to-plane estimation
+// solves: small rotation angles, then the exact rotation of that vector) or, point to
+// point, their distances (Kabsch). It stops when the step's matrix changes by less than
+// transformation_epsilon (squared Frobenius norm, as PCL), or when a step is degenerate
+// (the last finite pose is kept).
+Registration IcpOwn(const PointCloud& source, const RegistrationTarget& target, const Rigid3& initial,
+                    const IcpOptions& options) {
+  Registration r;
+  r.target_from_source = initial;
+  if (source.size() < 3 || target.cloud().size() < 3 || !initial.matrix().allFinite()) return r;
+  if (options.point_to_plane) CADINSPECT_CHECK(target.impl().with_normals) << "point-to-plane ICP needs target normals";
+  const auto& tree = *target.impl().xyz_tree;
+  const PointCloud& to = target.cloud();
+  const double max_squared = options.max_correspondence_mm * options.max_correspondence_mm;
+  Rigid3 current = initial;
+  bool converged = false;
+  pcl::Indices index(1);
+  std::vector<float> squared(1);
+  std::vector<Eigen::Vector3d> from_points, to_points;
+  for (int it = 0; it < options.max_iterations; ++it) {
+    Eigen::Matrix<double, 6, 6> ata = Eigen::Matrix<double, 6, 6>::Zero();
+    Eigen::Matrix<double, 6, 1> atb = Eigen::Matrix<double, 6, 1>::Zero();
+    from_points.clear();
+    to_points.clear();
+    int pairs = 0;
+    for (const Eigen::Vector3f& p0 : source.points) {
+      const Eigen::Vector3d p = current * p0.cast<double>();
+      pcl::PointXYZ query;
+      query.getVector3fMap() = p.cast<float>();
+      if (!query.getVector3fMap().allFinite() || tree.nearestKSearch(query, 1, index, squared) < 1 || squared[0] > max_squared)
+        continue;
+      const Eigen::Vector3d q = to.points[static_cast<std::size_t>(index[0])].cast<double>();
+      ++pairs;
+      if (options.point_to_plane) {
+        const Eigen::Vector3d n = to.normals[static_cast<std::size_t>(index[0])].cast<double>();
+        Eigen::Matrix<double, 6, 1> a;
+        a << p.cross(n), n;
+        ata += a * a.transpose();
+        atb += a * (n.dot(q - p));
+      } else {
+        from_points.push_back(p);
+        to_points.push_back(q);
+      }
+    }
+    if (pairs < 3) break;
+    Rigid3 step;
+    if (options.point_to_plane) {
+      const Eigen::Matrix<double, 6, 1> x = ata.ldlt().solve(atb);
+      if (!x.allFinite()) break;
+      const Eigen::Vector3d w = x.head<3>();
+      const double angle = w.norm();
+      const Eigen::Matrix3d rotation =
+          angle > 0 ? Eigen::AngleAxisd(angle, w / angle).toRotationMatrix() : Eigen::Matrix3d::Identity();
+      step = Rigid3(rotation, x.tail<3>());
+    } else if (!RigidFromPairs(from_points, to_points, &step)) {
+      break;
+    }
+    const Rigid3 next = step * current;
+    if (!next.matrix().allFinite()) break;
+    const double change = (next.matrix() - current.matrix()).squaredNorm();
+    current = next;
+    if (change < options.transformation_epsilon) {
+      converged = true;
+      break;
+    }
+    converged = it + 1 == options.max_iterations;  // ran out of iterations: PCL calls that converged too
+  }
+  r = MeasureFit(source, target, current, options.max_correspondence_mm);
+  r.converged = converged;
+  return r;
+}
+
+Registration Icp(const PointCloud& source, const RegistrationTarget& target, const Rigid3& initial,
+                 const IcpOptions& options) {
+  options.Check();
+  return options.pcl ? IcpPcl(source, target, initial, options) : IcpOwn(source, target, initial, options);
 }
 
 Registration Icp(const PointCloud& source, const PointCloud& target, const Rigid3& initial, const IcpOptions& options) {

@@ -58,6 +58,7 @@ void EstimateNormals(PointCloud* cloud, double radius_mm, const Eigen::Vector3f&
 struct PlaneOptions {
   double distance_mm = 6.0;   // Δ of eq. 4: inlier distance
   int max_iterations = 1000;  // RANSAC iterations
+  int max_ransac_points = 8000;  // a larger cloud's RANSAC runs on an even subsample this large, the plane then refitted to all (0: all)
   void Check() const;
 };
 
@@ -107,9 +108,14 @@ struct SacIaOptions {
   int correspondence_randomness = 5;  // k nearest features to draw from
   int max_iterations = 500;
   std::uint64_t seed = 1;
+  // PCL's SampleConsensusInitialAlignment (the paper's); it draws with rand(), so its
+  // calls take turns under a process-wide lock. false: the same algorithm with a
+  // generator per call (no lock: calls run in parallel, each the same at any thread
+  // count), its error sum cut short once above the best.
+  bool pcl = false;
   void Check() const;
 };
-// Initial alignment of source onto target by FPFH correspondences (PCL's SAC-IA).
+// Initial alignment of source onto target by FPFH correspondences (SAC-IA).
 Registration SacIa(const PointCloud& source, const std::vector<Fpfh>& source_fpfh, const PointCloud& target,
                    const std::vector<Fpfh>& target_fpfh, const SacIaOptions& options);
 
@@ -132,6 +138,10 @@ struct IcpOptions {
   double max_correspondence_mm = 8;
   bool point_to_plane = true;        // both clouds need normals
   double transformation_epsilon = 1e-8;
+  // PCL's IterativeClosestPoint(WithNormals), one iteration a call (it rebuilds its
+  // correspondence estimation each time); false: the same iteration of our own on the
+  // kept tree, without that setup (docs/LOCATING.md).
+  bool pcl = false;
   void Check() const;
 };
 // ICP from an initial target_from_source.

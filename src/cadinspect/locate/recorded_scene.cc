@@ -3,6 +3,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -209,7 +210,9 @@ RecordedLocateResult LocateInRecordedScene(const PointCloud& cloud, const std::o
   const Eigen::Vector3d up = world_from_sensor ? Eigen::Vector3d::UnitZ() : Eigen::Vector3d(-Eigen::Vector3d::UnitZ());
   const Eigen::Vector3d x_hint = world_from_sensor ? Eigen::Vector3d::UnitX() : Eigen::Vector3d(out.world_from_sensor.rotation().col(0));
   const PointCloud in_world = world_from_sensor ? cloud.Transformed(*world_from_sensor) : cloud;
+  const auto start = std::chrono::steady_clock::now();
   out.table = FindTableFrame(in_world, sensor, up, x_hint, options.table);
+  out.table_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!out.table.found) return out;
   const Rigid3 table_from_world = out.table.world_from_table.Inverse();
   const PointCloud in_table = in_world.Transformed(table_from_world);

@@ -86,6 +86,7 @@ struct RecordedLocateOptions {
 struct RecordedLocateResult {
   Rigid3 world_from_sensor;  // identity when the cloud was in the sensor's frame
   TableFrame table;
+  double table_seconds = 0;   // FindTableFrame's time (the detection's stages: detection.seconds)
   DetectionResult detection;  // in the table frame
   // Per detected object (same order): its pose in the world and in the sensor's frame.
   std::vector<Rigid3> world_from_object, sensor_from_object;
