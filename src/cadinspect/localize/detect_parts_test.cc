@@ -4,6 +4,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <numbers>
 
 #include "cadinspect/geometry/primitives.h"
@@ -268,6 +269,65 @@ TEST(DetectPartsTest, AnUnknownObjectIsNotRecognised) {
   ASSERT_EQ(r.objects.size(), 1u);
   EXPECT_FALSE(r.objects[0].recognised) << r.objects[0].name << ": " << r.objects[0].message;
   EXPECT_NE(r.objects[0].message.find("not recognised"), std::string::npos);
+}
+
+// A box's faces that a sensor above sees (top and four sides), points every 3 mm, its
+// footprint centred on (x, y), from height z0 to z1 above the table.
+void AddBox(PointCloud* cloud, double x, double y, double side, double z0, double z1) {
+  const double h = side / 2;
+  for (double a = -h; a <= h; a += 3)
+    for (double b = -h; b <= h; b += 3) cloud->points.emplace_back(static_cast<float>(x + a), static_cast<float>(y + b), static_cast<float>(z1));
+  for (double z = z0; z <= z1; z += 3)
+    for (double a = -h; a <= h; a += 3) {
+      cloud->points.emplace_back(static_cast<float>(x + a), static_cast<float>(y - h), static_cast<float>(z));
+      cloud->points.emplace_back(static_cast<float>(x + a), static_cast<float>(y + h), static_cast<float>(z));
+      cloud->points.emplace_back(static_cast<float>(x - h), static_cast<float>(y + a), static_cast<float>(z));
+      cloud->points.emplace_back(static_cast<float>(x + h), static_cast<float>(y + a), static_cast<float>(z));
+    }
+}
+
+// Issue 19: what cannot be one of the parts is reported unknown, with the reason, and
+// never matched: a box 300 mm tall (taller than either model's diameter), one floating
+// 100 mm above the table, one standing across the work area's side (the crop box, x up
+// to 350 mm). The crop, clusters and table are DetectParts' own.
+TEST(DetectPartsTest, WhatCannotBeAPartIsUnknownWithItsReason) {
+  PointCloud cloud;
+  for (double x = -400; x <= 400; x += 4)
+    for (double y = -300; y <= 300; y += 4) cloud.points.emplace_back(static_cast<float>(x), static_cast<float>(y), 0.0f);
+  AddBox(&cloud, -200, 0, 60, 7, 300);  // too tall
+  AddBox(&cloud, 0, 100, 60, 100, 140);  // floating
+  AddBox(&cloud, 345, -100, 60, 7, 50);  // across x = 350
+  const DetectionResult r = DetectParts(cloud, SampleDatabase(), Meshes(LocateSampleModels()), Eigen::Vector3d(0, -850, 700));
+  ASSERT_EQ(r.objects.size(), 3u);
+  std::map<std::string, const DetectedObject*> by_outcome;
+  for (const DetectedObject& o : r.objects) {
+    EXPECT_FALSE(o.recognised) << o.message;
+    EXPECT_EQ(o.model, -1) << o.outcome << ": no model was fitted";
+    EXPECT_EQ(o.message.rfind("unknown: " + o.outcome, 0), 0u) << o.message;
+    by_outcome[o.outcome] = &o;
+  }
+  ASSERT_TRUE(by_outcome.count("too tall"));
+  EXPECT_NEAR(by_outcome["too tall"]->centroid.x(), -200, 5);
+  ASSERT_TRUE(by_outcome.count("floating"));
+  EXPECT_NEAR(by_outcome["floating"]->centroid.y(), 100, 5);
+  ASSERT_TRUE(by_outcome.count("cut by the work area"));
+  EXPECT_GT(by_outcome["cut by the work area"]->centroid.x(), 300);
+  // With the gates off, the same clusters are matched (a 60 mm box may then fit a part
+  // well enough to be taken for one: what the gates are for); the floating one, fitted or
+  // not, does not rest on the table.
+  DetectionOptions open;
+  open.work_area_edge_mm = 0;
+  open.max_float_mm = 0;
+  open.max_height_mm = -1;
+  const DetectionResult matched = DetectParts(cloud, SampleDatabase(), Meshes(LocateSampleModels()), Eigen::Vector3d(0, -850, 700), open);
+  ASSERT_EQ(matched.objects.size(), 3u);
+  for (const DetectedObject& o : matched.objects) {
+    EXPECT_GE(o.model, 0) << o.message;
+    if (std::abs(o.centroid.y() - 100) < 5) {
+      EXPECT_FALSE(o.recognised) << o.message;
+      EXPECT_TRUE(o.outcome == "not resting" || o.outcome == "poor fit") << o.outcome;
+    }
+  }
 }
 
 TEST(DetectPartsTest, SameAnswerWhateverTheThreadCount) {
