@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
+#include <tbb/parallel_for.h>
 
 #include <cmath>
 #include <filesystem>
@@ -116,7 +117,16 @@ TEST(PointCloudTest, VoxelDownsampleKeepsOnePointPerVoxelEvenOverARoom) {
   EXPECT_EQ(VoxelDownsample(small, 3.0).size(), 4u);
 }
 
-TEST(PointCloudTest, SacIaAndIcpRecoverAKnownPoseWithinTheirBasin) {
+// Both implementations of each, ours (the default) and PCL's (SacIaOptions::pcl,
+// IcpOptions::pcl).
+class RegistrationTest : public ::testing::TestWithParam<bool> {};
+
+TEST_P(RegistrationTest, SacIaAndIcpRecoverAKnownPoseWithinTheirBasin) {
+  const bool pcl = GetParam();
+  SacIaOptions sac_options;
+  sac_options.pcl = pcl;
+  IcpOptions icp_options;
+  icp_options.pcl = pcl;
   const ModelDatabase& db = SampleDatabase();
   // A view of part A moved by a known pose; SAC-IA from its FPFH and ICP recover it.
   const ModelView& view = db.views[5];
@@ -124,20 +134,65 @@ TEST(PointCloudTest, SacIaAndIcpRecoverAKnownPoseWithinTheirBasin) {
     const Rigid3 moved = Rigid3(Eigen::AngleAxisd(angle_deg * kPi / 180, Eigen::Vector3d(0.3, -0.2, 1).normalized()).toRotationMatrix(),
                                 Eigen::Vector3d(120, -40, 30));
     const PointCloud target = view.cloud.Transformed(moved);
-    const Registration sac = SacIa(view.cloud, view.fpfh, target, view.fpfh, SacIaOptions{});
+    const Registration sac = SacIa(view.cloud, view.fpfh, target, view.fpfh, sac_options);
     ASSERT_TRUE(sac.converged) << angle_deg;
-    const Registration icp = Icp(view.cloud, target, sac.target_from_source, IcpOptions{});
+    const Registration icp = Icp(view.cloud, target, sac.target_from_source, icp_options);
     EXPECT_LT((icp.target_from_source.translation() - moved.translation()).norm(), 0.5) << angle_deg;
     EXPECT_LT(AngleDeg(icp.target_from_source, moved), 0.5) << angle_deg;
     EXPECT_GT(icp.inlier_fraction, 0.99);
   }
   // ICP alone converges from a small offset, not from a half turn (why SAC-IA comes first).
   const Rigid3 near = Rigid3(Eigen::AngleAxisd(8 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(6, -4, 3));
-  const Registration small = Icp(view.cloud, view.cloud.Transformed(near), Rigid3::Identity(), IcpOptions{});
+  const Registration small = Icp(view.cloud, view.cloud.Transformed(near), Rigid3::Identity(), icp_options);
   EXPECT_LT((small.target_from_source.translation() - near.translation()).norm(), 0.5);
   const Rigid3 far = Rigid3(Eigen::AngleAxisd(kPi, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(0, 0, 0));
-  const Registration lost = Icp(view.cloud, view.cloud.Transformed(far), Rigid3::Identity(), IcpOptions{});
+  const Registration lost = Icp(view.cloud, view.cloud.Transformed(far), Rigid3::Identity(), icp_options);
   EXPECT_GT(AngleDeg(lost.target_from_source, far), 10.0);
+  // Point to point as well (the reverse ICP's), from nearer: its basin is smaller.
+  icp_options.point_to_plane = false;
+  const Rigid3 nearer = Rigid3(Eigen::AngleAxisd(2 * kPi / 180, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(2, -1, 1));
+  const Registration points = Icp(view.cloud, view.cloud.Transformed(nearer), Rigid3::Identity(), icp_options);
+  EXPECT_LT((points.target_from_source.translation() - nearer.translation()).norm(), 0.5);
+  EXPECT_LT(AngleDeg(points.target_from_source, nearer), 0.5);
+}
+
+// Our ICP iterates as PCL's does (nearest pairs within the distance, the same linearised
+// point-to-plane step, Kabsch point to point): from the same start both end at the same
+// pose, also where that is a wrong local minimum.
+TEST(PointCloudTest, OurIcpEndsWherePclsDoes) {
+  const ModelView& view = SampleDatabase().views[5];
+  for (const bool to_plane : {true, false}) {
+    for (const double angle_deg : {4.0, 8.0, 30.0}) {
+      const Rigid3 start = Rigid3(Eigen::AngleAxisd(angle_deg * kPi / 180, Eigen::Vector3d(0.2, 0.1, 1).normalized()).toRotationMatrix(),
+                                  Eigen::Vector3d(6, -4, 3));
+      IcpOptions options;
+      options.point_to_plane = to_plane;
+      const Registration ours = Icp(view.cloud, view.cloud.Transformed(start), Rigid3::Identity(), options);
+      options.pcl = true;
+      const Registration pcl = Icp(view.cloud, view.cloud.Transformed(start), Rigid3::Identity(), options);
+      EXPECT_LT(ours.target_from_source.TranslationDistanceTo(pcl.target_from_source), 0.05) << to_plane << " " << angle_deg;
+      EXPECT_LT(AngleDeg(ours.target_from_source, pcl.target_from_source), 0.05) << to_plane << " " << angle_deg;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(OursAndPcls, RegistrationTest, ::testing::Values(false, true),
+                         [](const ::testing::TestParamInfo<bool>& info) { return info.param ? "Pcl" : "Ours"; });
+
+// Our SAC-IA draws from a generator of its own per call: the same seed gives the same
+// pose, on any thread, concurrently with other calls; another seed may not.
+TEST(PointCloudTest, OurSacIaIsTheSameOnEveryThread) {
+  const ModelDatabase& db = SampleDatabase();
+  const ModelView& view = db.views[5];
+  const Rigid3 moved = Rigid3(Eigen::AngleAxisd(1.0, Eigen::Vector3d::UnitZ()).toRotationMatrix(), Eigen::Vector3d(50, 0, 0));
+  const PointCloud target = view.cloud.Transformed(moved);
+  SacIaOptions options;
+  options.seed = 7;
+  const Registration alone = SacIa(view.cloud, view.fpfh, target, view.fpfh, options);
+  std::vector<Registration> together(8);
+  tbb::parallel_for(std::size_t{0}, together.size(),
+                    [&](std::size_t i) { together[i] = SacIa(view.cloud, view.fpfh, target, view.fpfh, options); });
+  for (const Registration& r : together) EXPECT_EQ(r.target_from_source.matrix(), alone.target_from_source.matrix());
 }
 
 TEST(ModelDatabaseTest, RoundTripAndDamagedFilesAreRefused) {
