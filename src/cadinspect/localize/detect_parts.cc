@@ -35,7 +35,8 @@ struct Candidate {
 // table plane), less those within `above` of the table plane (the detection removed them
 // from the scene).
 PointCloud VisibleModelPoints(const Raycaster& model, const Rigid3& world_from_object, const Eigen::Vector3d& viewpoint,
-                              const PlaneFit& table, double above, double voxel_mm, double edge_jump_mm) {
+                              const PlaneFit& table, double above, double voxel_mm, double edge_jump_mm,
+                              int edge_dropout_px) {
   const Eigen::Vector3d centre = world_from_object.translation();
   const Eigen::Vector3d dir = (centre - viewpoint).normalized();
   const Eigen::Vector3d up = std::abs(dir.z()) > 0.95 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
@@ -64,19 +65,28 @@ PointCloud VisibleModelPoints(const Raycaster& model, const Rigid3& world_from_o
   }
   // As a depth camera loses the pixels at depth steps (and, over a table, next to pixels
   // with no return), so does this view of the model.
-  cv::Mat kept_depth(depth.size(), CV_32F, cv::Scalar(0));
+  cv::Mat lost(depth.size(), CV_8U, cv::Scalar(0));
   for (int y = 0; y < depth.rows; ++y)
     for (int x = 0; x < depth.cols; ++x) {
       const float z = depth.at<float>(y, x);
       if (z <= 0 || seen.at<float>(y, x) != z) continue;  // no model here, or the model under the table
-      bool lost = false;
       const int nx[4] = {x - 1, x + 1, x, x}, ny[4] = {y, y, y - 1, y + 1};
-      for (int k = 0; k < 4 && !lost; ++k) {
+      for (int k = 0; k < 4; ++k) {
         if (nx[k] < 0 || ny[k] < 0 || nx[k] >= depth.cols || ny[k] >= depth.rows) continue;
         const float zn = seen.at<float>(ny[k], nx[k]);
-        lost = zn > 0 ? std::abs(zn - z) > edge_jump_mm : table.found;
+        if (zn > 0 ? std::abs(zn - z) > edge_jump_mm : table.found) lost.at<std::uint8_t>(y, x) = 1;
       }
-      if (!lost) kept_depth.at<float>(y, x) = z;
+    }
+  // Real sensors lose a band wider than the step's pixel (edge_dropout_px around it).
+  if (edge_dropout_px > 0)
+    cv::dilate(lost, lost,
+               cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * edge_dropout_px + 1, 2 * edge_dropout_px + 1)));
+  cv::Mat kept_depth(depth.size(), CV_32F, cv::Scalar(0));
+  for (int y = 0; y < depth.rows; ++y)
+    for (int x = 0; x < depth.cols; ++x) {
+      const float z = depth.at<float>(y, x);
+      if (z <= 0 || seen.at<float>(y, x) != z || lost.at<std::uint8_t>(y, x)) continue;
+      kept_depth.at<float>(y, x) = z;
     }
   const PointCloud in_world = DepthToCloud(kept_depth, camera, cam_from_world.Inverse());
   PointCloud kept;
@@ -145,6 +155,8 @@ void DetectionOptions::Check() const {
   if (!(quick_correspondence_mm > 0)) throw InputError("<options>", "quick_correspondence_mm", "expected > 0");
   if (quick_points < 10) throw InputError("<options>", "quick_points", "expected >= 10");
   if (quick_icp_iterations < 1) throw InputError("<options>", "quick_icp_iterations", "expected >= 1");
+  if (sensor_edge_dropout_px < 0 || sensor_edge_dropout_px > 10)
+    throw InputError("<options>", "sensor_edge_dropout_px", "expected 0..10 px");
   if (full_evaluation_batch < 0) throw InputError("<options>", "full_evaluation_batch", "expected >= 0 (0: all at once)");
   if (max_full_evaluations < 1) throw InputError("<options>", "max_full_evaluations", "expected >= 1");
   if (perturb_steps < 0 || perturb_steps > 10) throw InputError("<options>", "perturb_steps", "expected 0..10");
@@ -274,7 +286,7 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
         const Registration scene_fit = MeasureFit(cluster, surface, world_from_object.Inverse(), options.inlier_mm);
         candidate.visible = VisibleModelPoints(*model_raycasters[static_cast<std::size_t>(model_index)], world_from_object,
                                                viewpoint, out.table, options.above_plane_mm, db.options.voxel_mm,
-                                               options.sensor_edge_jump_mm);
+                                               options.sensor_edge_jump_mm, options.sensor_edge_dropout_px);
         const Registration model_fit = MeasureFit(candidate.visible, all_objects, Rigid3::Identity(), options.inlier_mm);
         candidate.ok = std::isfinite(scene_fit.rms_mm);
         candidate.rms = scene_fit.rms_mm;

@@ -50,7 +50,8 @@ struct DetectionOptions {
   IcpOptions icp;
   double inlier_mm = 5.0;           // a point within this of the other cloud is explained
   double min_score = 0.8;           // both ways (see above)
-  double sensor_edge_jump_mm = 20;  // the model's view drops pixels at depth steps larger than this, as the sensor does
+  double sensor_edge_jump_mm = 20;  // the model's view drops pixels at depth steps larger than this, as the sensor does,
+  int sensor_edge_dropout_px = 2;   // and those this close to them (real sensors lose a band: 1-3 px)
   double max_rms_mm = 3.0;          // and at most max_rms_noise times the table's noise (noise_mm)
   double max_rms_noise = 1.5;
   double touching_scene_share = 0.85;  // a recognised model explaining less of its cluster: split

@@ -41,8 +41,7 @@ const ModelDatabase& SampleDatabase() {
   return db;
 }
 
-PointCloud SceneCloud(const TableScene& scene, std::uint64_t seed) {
-  DepthCameraOptions o;
+PointCloud SceneCloud(const TableScene& scene, std::uint64_t seed, DepthCameraOptions o = {}) {
   o.seed = seed;
   const SimDepthCamera camera(scene.assembly, KinectOneDepthCamera(), o);
   const Rigid3 cam_from_world = DepthCamFromWorld();
@@ -383,6 +382,40 @@ TEST(DetectPartsTest, WhatCannotBeAPartIsUnknownWithItsReason) {
       EXPECT_TRUE(o.outcome == "not resting" || o.outcome == "poor fit") << o.outcome;
     }
   }
+}
+
+// The depth sensor as it is (issue 19: real depth reads 3-13 mm farther, printed plastic
+// worst, with holes at edges and flying pixels at steps): the parts read 10 mm farther
+// than they are (the table 3 mm), two pixels of every edge lost, a third of the edge
+// pixels flying. Each part is still found with its model, on the table, its pose that
+// much farther along the line of sight at most and within the stage's 5 mm across it.
+TEST(DetectPartsTest, FindsThePartsThroughTheSensorsBiasHolesAndFlyingPixels) {
+  const std::vector<TableModel> models = LocateSampleModels();
+  RandomTableOptions random;
+  random.seed = 11;
+  const TableScene scene = MakeTableScene(models, RandomPlacements(models, random));
+  DepthCameraOptions real;
+  real.bias_mm = 3;
+  for (std::size_t p = 1; p < scene.assembly.parts.size(); ++p) real.part_bias_mm[scene.assembly.parts[p].name] = 10;
+  real.edge_dropout_px = 2;
+  real.flying_pixel_share = 0.33;
+  const Eigen::Vector3d viewpoint = DepthCamFromWorld().Inverse().translation();
+  const DetectionResult r = DetectParts(SceneCloud(scene, 11, real), SampleDatabase(), Meshes(models), viewpoint);
+  for (std::size_t i = 0; i < scene.world_from_object.size(); ++i) {
+    const Rigid3& exact = scene.world_from_object[i];
+    const DetectedObject* found = nullptr;
+    for (const DetectedObject& o : r.objects)
+      if (o.recognised && (o.world_from_object.translation() - exact.translation()).norm() < 30) found = &o;
+    std::string all;
+    for (const DetectedObject& o : r.objects) all += "\n  " + o.outcome + ": " + o.message;
+    ASSERT_NE(found, nullptr) << "object " << i << " not found among" << all;
+    EXPECT_EQ(found->model, scene.model_of_object[i]) << found->message;
+    const Eigen::Vector3d error = found->world_from_object.translation() - exact.translation();
+    const Eigen::Vector3d sight = (exact.translation() - viewpoint).normalized();
+    EXPECT_LT(std::abs(error.dot(sight)), 10 + 5) << found->message;
+    EXPECT_LT((error - error.dot(sight) * sight).norm(), 5) << found->message;
+  }
+  for (const DetectedObject& o : r.objects) EXPECT_TRUE(o.recognised || o.model < 0 || o.outcome != "recognised");
 }
 
 TEST(DetectPartsTest, SameAnswerWhateverTheThreadCount) {

@@ -10,6 +10,9 @@
 // Deterministic for a seed and shot index, whatever the thread count.
 #pragma once
 
+#include <map>
+#include <string>
+
 #include <opencv2/core.hpp>
 
 #include <cstdint>
@@ -31,6 +34,15 @@ struct DepthCameraOptions {
   double specular_cone_deg = 8.0;  // ... lose the pixels seen within this angle of their normal
   double min_range_mm = 500;       // Kinect One: 0.5-4.5 m
   double max_range_mm = 4500;
+  // The sensor as it is (issue 19; off by default). Real time-of-flight depth reads
+  // farther than the surface, most on printed plastic (3-13 mm on ViSP's RGB-D frames):
+  double bias_mm = 0;                           // every surface reads this much farther along its ray,
+  std::map<std::string, double> part_bias_mm;   // a part of this name this much instead (its material's)
+  // Holes at edges wider than one pixel: pixels this close (px) to a lost edge pixel are lost too.
+  int edge_dropout_px = 0;
+  // Flying pixels: this share of the edge pixels is not lost but mixes the two sides, a
+  // depth drawn evenly between the pixel's own and its neighbour's across the step.
+  double flying_pixel_share = 0;
   std::uint64_t seed = 1;
 
   void Check() const;  // InputError("<options>", field, ...)

@@ -92,6 +92,69 @@ TEST(DepthCameraTest, DarkAndMirrorLikeSurfacesAndDepthEdgesReturnNothing) {
   EXPECT_THROW(bad.Check(), InputError);
 }
 
+// The sensor as it is (issue 19): a bias along the ray, per part; holes wider than the
+// edge; flying pixels between the two sides of a step.
+TEST(DepthCameraTest, BiasDropoutsAndFlyingPixelsAsAsked) {
+  const Rigid3 cam_from_world = Rigid3::LookAt(Eigen::Vector3d(0, 0, 1000), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY());
+  Assembly step = Wall(0.6, 0.0);
+  Part block;
+  block.name = "block";
+  block.mesh = std::make_shared<const Mesh>(MakeBox(Eigen::Vector3d(200, 200, 100), Eigen::Vector3d(-100, -100, 0)));
+  block.mesh_source = "<block>";
+  step.AddPart(block);
+  DepthCameraOptions plain;
+  plain.noise_floor_mm = plain.noise_at_1m_mm = plain.depth_step_mm = 0;  // exact depth: the effects alone
+  const cv::Mat exact = SimDepthCamera(step, KinectOneDepthCamera(), plain).RenderExact(cam_from_world);
+  const cv::Mat before = SimDepthCamera(step, KinectOneDepthCamera(), plain).Capture(cam_from_world);
+  DepthCameraOptions real = plain;
+  real.bias_mm = 3;                   // the wall
+  real.part_bias_mm["block"] = 10;    // the block, printed plastic
+  real.edge_dropout_px = 2;
+  real.flying_pixel_share = 0.5;
+  const cv::Mat after = SimDepthCamera(step, KinectOneDepthCamera(), real).Capture(cam_from_world);
+  const Camera camera = KinectOneDepthCamera();
+  int block_pixels = 0, wall_pixels = 0, flying = 0, edges = 0, extra_lost = 0;
+  for (int y = 3; y < exact.rows - 3; ++y)
+    for (int x = 3; x < exact.cols - 3; ++x) {
+      const float z = exact.at<float>(y, x), b = before.at<float>(y, x), a = after.at<float>(y, x);
+      // Along the ray: z grows by bias x cos(the ray's angle to the axis).
+      const double u = (x - camera.cx()) / camera.fx(), v = (y - camera.cy()) / camera.fy();
+      const double cosine = 1 / std::sqrt(1 + u * u + v * v);
+      if (b > 0 && a > 0) {
+        if (z < 950) {
+          EXPECT_NEAR(a - z, 10 * cosine, 1e-3) << x << "," << y;
+          ++block_pixels;
+        } else {
+          EXPECT_NEAR(a - z, 3 * cosine, 1e-3) << x << "," << y;
+          ++wall_pixels;
+        }
+      }
+      if (b == 0 && a > 0) {
+        // A flying pixel: an edge pixel whose depth lies between the block's top (900 mm)
+        // and the wall (1000 mm), plus its part's bias (at most the block's 10 mm).
+        ++flying;
+        EXPECT_GT(a, 900);
+        EXPECT_LT(a, 1010.01);
+      }
+      if (b > 0 && a == 0) ++extra_lost;  // lost to the wider holes
+      edges += b == 0;
+    }
+  EXPECT_GT(block_pixels, 1000);
+  EXPECT_GT(wall_pixels, 10000);
+  // Half the edge pixels fly (not those of the wider band); the band loses two pixels on
+  // each side of the outline's ~4 x 75 px.
+  EXPECT_NEAR(flying, 0.5 * edges, 0.15 * edges);
+  EXPECT_GT(extra_lost, 2 * 4 * 70);
+  // Without the effects, the depth is what it was.
+  EXPECT_EQ(cv::countNonZero(SimDepthCamera(step, KinectOneDepthCamera(), plain).Capture(cam_from_world) != before), 0);
+  DepthCameraOptions bad;
+  bad.flying_pixel_share = 1.5;
+  EXPECT_THROW(bad.Check(), InputError);
+  bad = {};
+  bad.part_bias_mm["x"] = 1e6;
+  EXPECT_THROW(bad.Check(), InputError);
+}
+
 TEST(TableSceneTest, PartsRestOnTheTableApartOrTouching) {
   const std::vector<TableModel> models = LocateSampleModels();
   for (int seed = 1; seed <= 5; ++seed) {
