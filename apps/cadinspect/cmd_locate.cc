@@ -3,6 +3,8 @@
 //     scene (recorded_scene.h) -> result.json with each object's model and pose;
 //   --simulate 1|2|3: the paper's experiments on the simulated cell;
 //   --write-sample: one simulated scene written as a recording, to try the first.
+#include <opencv2/imgcodecs.hpp>
+
 #include <chrono>
 #include <cmath>
 #include <filesystem>
@@ -17,6 +19,7 @@
 #include "cadinspect/locate/experiments.h"
 #include "cadinspect/locate/locate_scoring.h"
 #include "cadinspect/locate/recorded_scene.h"
+#include "cadinspect/report/locate_report.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/files.h"
 #include "cadinspect/util/json.h"
@@ -62,6 +65,8 @@ int RunRecorded(const Options& o) {
   }
   PointCloud cloud;
   std::optional<Rigid3> world_from_sensor;
+  std::optional<Camera> depth_camera;  // with --depth: for the report's depth image
+  double depth_unit_mm = 1;
   Json input = {{"models", o.models}};
   if (!o.cloud.empty()) {
     if (!o.intrinsics.empty()) throw InputError("<option>", "--intrinsics", "expected only with --depth");
@@ -73,6 +78,8 @@ int RunRecorded(const Options& o) {
     if (o.units != "mm") throw InputError("<option>", "--units", "expected only with --cloud (a depth PNG's unit is depth_unit_mm)");
     const DepthCameraFile sensor = ReadDepthCameraJson(o.intrinsics);
     cloud = ReadDepthPng(o.depth, sensor);
+    depth_camera = sensor.camera;
+    depth_unit_mm = sensor.depth_unit_mm;
     world_from_sensor = sensor.world_from_sensor;
     input["depth"] = o.depth;
     input["intrinsics"] = o.intrinsics;
@@ -192,6 +199,21 @@ int RunRecorded(const Options& o) {
                  {"summary", summary}};
   if (!o.truth.empty()) result["scoring"] = scoring;
   WriteJsonFile(out / "result.json", result);
+  LocateReportInput report;
+  report.title = "cadinspect locate: " + (o.depth.empty() ? o.cloud : o.depth);
+  report.result = &r;
+  report.meshes = &meshes;
+  report.stage_seconds = r.detection.seconds;
+  report.stage_seconds["table frame"] = r.table_seconds;
+  report.stage_seconds["model database"] = database_s;
+  if (depth_camera) {
+    cv::Mat raw = cv::imread(o.depth, cv::IMREAD_UNCHANGED);  // read (and checked) once already
+    if (!raw.empty()) {
+      raw.convertTo(report.depth_mm, CV_32F, depth_unit_mm);
+      report.camera = depth_camera;
+    }
+  }
+  WriteLocateReport(out / "report.html", report);
   if (!r.table.found) {
     std::cout << "locate: " << r.table.message << "; nothing located\n";
   } else {
@@ -222,7 +244,7 @@ int RunRecorded(const Options& o) {
       std::cout << "\n";
     }
   }
-  std::cout << "wrote " << (out / "result.json").string() << "\n";
+  std::cout << "wrote " << (out / "result.json").string() << ", report.html\n";
   return 0;
 }
 

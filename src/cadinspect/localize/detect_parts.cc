@@ -251,6 +251,7 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       object.cluster = static_cast<int>(c);
       object.points = static_cast<int>(remaining.size());
       object.centroid = remaining.Centroid();
+      object.cloud = remaining;
       object.outcome = why.substr(0, why.find(':'));
       object.message = "unknown: " + why;
       out.objects.push_back(object);
@@ -563,6 +564,8 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       object.cluster = static_cast<int>(c);
       object.points = static_cast<int>(cluster.size());
       object.centroid = cluster.Centroid();
+      object.cloud = PointCloud();
+      object.cloud.points = cluster.points;
       if (!best.ok) {
         object.outcome = "no alignment";
         object.message = "not recognised: no initial alignment converged";
@@ -615,7 +618,9 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
           WithinDistance(cluster, surfaces[static_cast<std::size_t>(best.model)], object_from_world, options.inlier_mm);
       for (std::size_t i = 0; i < cluster.size(); ++i) (explained[i] ? mine : rest).push_back(static_cast<int>(i));
       object.points = static_cast<int>(mine.size());
-      object.centroid = cluster.Subset(mine).Centroid();
+      object.cloud = PointCloud();
+      for (const int i : mine) object.cloud.points.push_back(cluster.points[static_cast<std::size_t>(i)]);
+      object.centroid = object.cloud.Centroid();
       out.objects.push_back(object);
       if (best.scene >= options.touching_scene_share) break;
       // Only the largest piece of what is left goes on (the rest is noise or another cluster's edge).

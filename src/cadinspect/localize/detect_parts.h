@@ -90,6 +90,7 @@ struct DetectedObject {
   int cluster = -1;
   int points = 0;                 // cluster points assigned to this object
   Eigen::Vector3d centroid = Eigen::Vector3d::Zero();  // of those points
+  PointCloud cloud;               // those points (the scene's frame), for reports
 };
 
 struct DetectionResult {
