@@ -135,6 +135,49 @@ std::string Inadmissible(const PointCloud& cluster, const PlaneFit& table, const
 
 }  // namespace
 
+// The share of the model's pixels, seen from the sensor at this pose, through which the
+// sensor saw something more than `tolerance_mm` farther than the model's surface: the
+// scene's nearest point on each pixel's ray (both cameras share the sensor's centre, so a
+// pixel is a sensor ray) behind the model. Pixels without a scene point do not count;
+// nor do those where the scene is nearer (an occluder in front), nor those within
+// margin_mm of the model's outline. 0 when fewer than 20 pixels can be judged.
+double SeenThroughShare(const Raycaster& model, const Rigid3& world_from_object, const Eigen::Vector3d& viewpoint,
+                        const PointCloud& scene, double tolerance_mm, double margin_mm) {
+  const Eigen::Vector3d centre = world_from_object.translation();
+  const Eigen::Vector3d dir = (centre - viewpoint).normalized();
+  const Eigen::Vector3d up = std::abs(dir.z()) > 0.95 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
+  const Rigid3 cam_from_world = Rigid3::LookAt(viewpoint, centre, up);
+  const Camera camera = DatabaseCamera();
+  const cv::Mat depth = Render(model, camera, cam_from_world * world_from_object, RenderOptions::DepthOnly()).depth;
+  // Away from the outline by margin_mm (at the object's distance): a pose a few
+  // millimetres off grazes past the real outline to the table behind.
+  cv::Mat inside = depth > 0;
+  const int margin_px = static_cast<int>(std::ceil(margin_mm * camera.fx() / std::max(1.0, (centre - viewpoint).norm())));
+  if (margin_px > 0)
+    cv::erode(inside, inside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * margin_px + 1, 2 * margin_px + 1)));
+  const cv::Rect box = cv::boundingRect(inside);
+  if (box.empty()) return 0;
+  cv::Mat nearest(box.size(), CV_32F, cv::Scalar(std::numeric_limits<float>::infinity()));
+  for (const Eigen::Vector3f& p : scene.points) {
+    const Eigen::Vector3d q = cam_from_world * p.cast<double>();
+    if (!(q.z() > 0)) continue;
+    const int x = static_cast<int>(std::lround(camera.fx() * q.x() / q.z() + camera.cx())) - box.x;
+    const int y = static_cast<int>(std::lround(camera.fy() * q.y() / q.z() + camera.cy())) - box.y;
+    if (x < 0 || y < 0 || x >= box.width || y >= box.height) continue;
+    float& z = nearest.at<float>(y, x);
+    z = std::min(z, static_cast<float>(q.z()));
+  }
+  int judged = 0, through = 0;
+  for (int y = 0; y < box.height; ++y)
+    for (int x = 0; x < box.width; ++x) {
+      const float d = depth.at<float>(y + box.y, x + box.x), z = nearest.at<float>(y, x);
+      if (!inside.at<std::uint8_t>(y + box.y, x + box.x) || !std::isfinite(z)) continue;
+      ++judged;
+      through += z > d + tolerance_mm;
+    }
+  return judged >= 20 ? static_cast<double>(through) / judged : 0.0;
+}
+
 void DetectionOptions::Check() const {
   plane.Check();
   cluster.Check();
@@ -166,6 +209,10 @@ void DetectionOptions::Check() const {
   if (!(max_float_mm >= 0)) throw InputError("<options>", "max_float_mm", "expected >= 0");
   if (!std::isfinite(max_height_mm)) throw InputError("<options>", "max_height_mm", "expected a number");
   if (!(max_rest_gap_mm >= 0)) throw InputError("<options>", "max_rest_gap_mm", "expected >= 0");
+  if (!(free_space_mm > 0)) throw InputError("<options>", "free_space_mm", "expected > 0");
+  if (!(free_space_margin_mm >= 0)) throw InputError("<options>", "free_space_margin_mm", "expected >= 0");
+  if (!(max_seen_through_share >= 0 && max_seen_through_share <= 1))
+    throw InputError("<options>", "max_seen_through_share", "expected 0..1 (1: off)");
   if (max_objects_per_cluster < 1) throw InputError("<options>", "max_objects_per_cluster", "expected >= 1");
   if (!(absorb_share > 0 && absorb_share <= 1)) throw InputError("<options>", "absorb_share", "expected 0..1");
 }
@@ -593,8 +640,16 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
         if (!surface.empty()) gap = low;
       }
       const bool rests = std::abs(gap) <= options.max_rest_gap_mm || options.max_rest_gap_mm == 0 || !out.table.found;
-      object.recognised = fits && rests;
-      object.outcome = object.recognised ? "recognised" : fits ? "not resting" : "poor fit";
+      // Free space: where the sensor saw through the model's surface at this pose to
+      // something farther, the model is not there.
+      const double seen_through =
+          fits && rests && options.max_seen_through_share < 1
+              ? SeenThroughShare(*model_raycasters[static_cast<std::size_t>(best.model)], best.world_from_object, viewpoint,
+                                 scene, options.free_space_mm, options.free_space_margin_mm)
+              : 0.0;
+      const bool free = seen_through <= options.max_seen_through_share;
+      object.recognised = fits && rests && free;
+      object.outcome = object.recognised ? "recognised" : !fits ? "poor fit" : !rests ? "not resting" : "in free space";
       char figures[220];
       std::snprintf(figures, sizeof figures, "scene explained %.2f, model explained %.2f, RMS %.2f mm", best.scene,
                     best.model_share, best.rms);
@@ -603,6 +658,11 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
         char text[120];
         std::snprintf(text, sizeof text, "; its lowest point %.0f mm %s the table (at most %.0f mm)", std::abs(gap),
                       gap > 0 ? "above" : "below", options.max_rest_gap_mm);
+        why = text;
+      } else if (fits && !free) {
+        char text[160];
+        std::snprintf(text, sizeof text, "; the sensor sees through %.0f %% of its surface at that pose (at most %.0f %%)",
+                      100 * seen_through, 100 * options.max_seen_through_share);
         why = text;
       }
       object.message =

@@ -28,6 +28,7 @@
 
 #include "cadinspect/localize/model_database.h"
 #include "cadinspect/localize/point_cloud.h"
+#include "cadinspect/render/raycaster.h"
 
 namespace cadinspect {
 
@@ -68,6 +69,13 @@ struct DetectionOptions {
   double max_float_mm = 30;         // a cluster whose lowest point lies higher above the table rests on nothing there (0: off)
   double max_height_mm = 0;         // a cluster reaching higher is no part (0: the largest model's diameter plus inlier_mm; < 0: off)
   double max_rest_gap_mm = 20;      // a model's lowest point at its pose farther than this from the table plane: it does not rest there (0: off)
+  // Free space: a model pose through whose surface the sensor saw something farther
+  // (more than free_space_mm: the sensor's bias reads up to 13 mm farther) on more than
+  // this share of its pixels, those farther than free_space_margin_mm inside its outline,
+  // is not there (1: off).
+  double free_space_mm = 25;
+  double free_space_margin_mm = 8;
+  double max_seen_through_share = 0.15;
   int perturb_steps = 2;            // a best pose below min_score: restarts turned +-k * perturb_yaw_deg (k = 1..steps)
   double perturb_yaw_deg = 5;       // about the table's normal (0 steps: none)
   void Check() const;
@@ -77,8 +85,8 @@ struct DetectedObject {
   bool recognised = false;
   // "recognised"; else why the cluster is unknown: "cut by the work area", "floating",
   // "too tall" (not matched: it cannot be one of the parts), "not resting" (the best
-  // model's pose does not rest on the table), "poor fit" (no model explains it well both
-  // ways), "no alignment".
+  // model's pose does not rest on the table), "in free space" (the sensor sees through
+  // it at that pose), "poor fit" (no model explains it well both ways), "no alignment".
   std::string outcome = "no alignment";
   std::string message;            // why not, or the figures
   int model = -1;                 // database model index
@@ -103,6 +111,14 @@ struct DetectionResult {
   // and restarts"
   std::map<std::string, double> seconds;
 };
+
+// Free space (DetectionOptions::free_space_mm): the share of the model's pixels at
+// world_from_object, seen from `viewpoint` (the sensor's centre), more than margin_mm
+// inside its outline, through which `scene` has its nearest point on the pixel's ray more
+// than tolerance_mm farther than the model's surface (pixels without a scene point, or
+// where the scene is nearer, do not count); 0 when fewer than 20 pixels can be judged.
+double SeenThroughShare(const Raycaster& model, const Rigid3& world_from_object, const Eigen::Vector3d& viewpoint,
+                        const PointCloud& scene, double tolerance_mm, double margin_mm);
 
 // `meshes[i]` is the mesh of database model i (for the model-explained score);
 // `viewpoint_in_world` the depth camera's centre.

@@ -418,6 +418,40 @@ TEST(DetectPartsTest, FindsThePartsThroughTheSensorsBiasHolesAndFlyingPixels) {
   for (const DetectedObject& o : r.objects) EXPECT_TRUE(o.recognised || o.model < 0 || o.outcome != "recognised");
 }
 
+// Free space: a 60 mm box 600 mm in front of the sensor. Where the scene is the box's own
+// front face, nothing is seen through it; where the box is absent and the sensor sees a
+// wall 300 mm behind, all of it is; a wall in front of it (an occluder) hides it but is
+// no evidence against it.
+TEST(DetectPartsTest, FreeSpaceSeesThroughAModelThatIsNotThere) {
+  Assembly alone;
+  alone.name = "box";
+  Part part;
+  part.name = "box";
+  part.mesh = std::make_shared<const Mesh>(MakeCenteredBox(Eigen::Vector3d(60, 60, 60)));
+  part.mesh_source = "<box>";
+  alone.AddPart(part);
+  const Raycaster model(alone);
+  const Eigen::Vector3d viewpoint(0, 0, 0);
+  const Rigid3 world_from_object = Rigid3::Translation({0, 0, 630});  // its front face at z = 600
+  const auto wall = [](double z, double half) {
+    PointCloud c;
+    for (double x = -half; x <= half; x += 1)
+      for (double y = -half; y <= half; y += 1) c.points.emplace_back(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
+    return c;
+  };
+  EXPECT_LT(SeenThroughShare(model, world_from_object, viewpoint, wall(600, 30), 25, 8), 0.01);   // the box's front face
+  EXPECT_LT(SeenThroughShare(model, world_from_object, viewpoint, wall(615, 30), 25, 8), 0.01);   // read 15 mm farther: within the tolerance
+  EXPECT_GT(SeenThroughShare(model, world_from_object, viewpoint, wall(900, 60), 25, 8), 0.99);   // through it: not there
+  EXPECT_LT(SeenThroughShare(model, world_from_object, viewpoint, wall(400, 60), 25, 8), 0.01);   // an occluder in front
+  // A pose 5 mm beside the true one grazes past the outline to the wall behind: the 8 mm
+  // margin keeps those pixels out.
+  PointCloud beside = wall(600, 30);
+  for (const Eigen::Vector3f& p : wall(900, 80).points)
+    if (std::abs(p.x()) > 46 || std::abs(p.y()) > 46) beside.points.push_back(p);  // the wall behind, around the box's shadow
+  EXPECT_LT(SeenThroughShare(model, Rigid3::Translation({5, 0, 630}), viewpoint, beside, 25, 8), 0.05);
+  EXPECT_GT(SeenThroughShare(model, Rigid3::Translation({5, 0, 630}), viewpoint, beside, 25, 0), 0.02);
+}
+
 TEST(DetectPartsTest, SameAnswerWhateverTheThreadCount) {
   const std::vector<TableModel> models = LocateSampleModels();
   RandomTableOptions random;
