@@ -200,6 +200,7 @@ void DetectionOptions::Check() const {
   if (quick_icp_iterations < 1) throw InputError("<options>", "quick_icp_iterations", "expected >= 1");
   if (sensor_edge_dropout_px < 0 || sensor_edge_dropout_px > 10)
     throw InputError("<options>", "sensor_edge_dropout_px", "expected 0..10 px");
+  if (!(half_turn_margin >= 0 && half_turn_margin <= 1)) throw InputError("<options>", "half_turn_margin", "expected 0..1");
   if (full_evaluation_batch < 0) throw InputError("<options>", "full_evaluation_batch", "expected >= 0 (0: all at once)");
   if (max_full_evaluations < 1) throw InputError("<options>", "max_full_evaluations", "expected >= 1");
   if (perturb_steps < 0 || perturb_steps > 10) throw InputError("<options>", "perturb_steps", "expected 0..10");
@@ -467,27 +468,31 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       // the scene share and the share of the model's points facing the camera (above the
       // table) that have a cluster point near them (no occlusion test: cheap, and
       // consistent between poses).
-      const auto try_starts = [&](std::vector<Start> starts) {
-      tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) {
-        Start& start = starts[s];
-        const DatabaseModel& model = db.models[static_cast<std::size_t>(start.model)];
-        const Registration r = Icp(sample, surfaces[static_cast<std::size_t>(start.model)], start.world_from_object.Inverse(), quick);
-        start.world_from_object = r.target_from_source.Inverse();
+      // A start's short ICP on the subsample, and its quick share: the smaller of the scene
+      // share and the share of the model's points facing the camera (above the table)
+      // that have a cluster point near them (no occlusion test: cheap, and consistent
+      // between poses), on an even subsample of quick_points x 4 of the model's surface
+      // points (a share needs no more).
+      const auto quick_measure = [&](Start* start) {
+        const DatabaseModel& model = db.models[static_cast<std::size_t>(start->model)];
+        const Registration r = Icp(sample, surfaces[static_cast<std::size_t>(start->model)], start->world_from_object.Inverse(), quick);
+        start->world_from_object = r.target_from_source.Inverse();
         PointCloud facing;
-        // On an even subsample of quick_points x 4 of the model's surface points (a share needs no more).
         const std::size_t step =
             std::max<std::size_t>(1, model.surface.size() / (4 * static_cast<std::size_t>(options.quick_points)));
         for (std::size_t q = 0; q < model.surface.size(); q += step) {
-          const Eigen::Vector3d p = start.world_from_object * model.surface.points[q].cast<double>();
-          const Eigen::Vector3d nq = start.world_from_object.Rotate(model.surface.normals[q].cast<double>());
+          const Eigen::Vector3d p = start->world_from_object * model.surface.points[q].cast<double>();
+          const Eigen::Vector3d nq = start->world_from_object.Rotate(model.surface.normals[q].cast<double>());
           if (nq.dot(viewpoint - p) <= 0) continue;
           if (out.table.found && out.table.SignedDistance(p.cast<float>()) <= options.above_plane_mm) continue;
           facing.points.push_back(p.cast<float>());
         }
         const Registration seen = MeasureFit(facing, cluster_target, Rigid3::Identity(), options.inlier_mm);
-        start.scene = std::min(r.inlier_fraction, facing.empty() ? 0.0 : seen.inlier_fraction);
-        start.rms = r.rms_mm;
-      });
+        start->scene = std::min(r.inlier_fraction, facing.empty() ? 0.0 : seen.inlier_fraction);
+        start->rms = r.rms_mm;
+      };
+      const auto try_starts = [&](std::vector<Start> starts) {
+      tbb::parallel_for(std::size_t{0}, starts.size(), [&](std::size_t s) { quick_measure(&starts[s]); });
       lap("match: starts' short ICP");
       std::stable_sort(starts.begin(), starts.end(), [](const Start& a, const Start& b) {
         return a.scene != b.scene ? a.scene > b.scene : a.rms < b.rms;
@@ -567,14 +572,26 @@ DetectionResult DetectParts(const PointCloud& scene, const ModelDatabase& db, co
       if (best.ok && options.try_half_turns) {
         const Candidate found = best;
         const Eigen::Vector3d centroid = cluster.Centroid();
-        for (const Candidate& candidate : each(3, [&](std::size_t axis) {
-               const Eigen::Vector3d direction = found.world_from_object.rotation().col(static_cast<int>(axis));
-               const Rigid3 turn = Rigid3::Translation(centroid) * Rigid3::AxisAngle(direction, kHalfTurn) *
-                                   Rigid3::Translation(-centroid);
-               // A short, wide ICP first: the turned pose can be centimetres off.
-               const Registration near = Icp(sample, surfaces[static_cast<std::size_t>(found.model)],
-                                             (turn * found.world_from_object).Inverse(), quick);
-               return evaluate(found.model, near.target_from_source.Inverse(), found.view);
+        // A short, wide ICP first (the turned pose can be centimetres off) and its quick
+        // share. When the best scores polish_below or more (nothing will be polished), a
+        // turn whose quick share falls short of the best pose's own by half_turn_margin
+        // is not worth the full evaluation.
+        std::vector<Start> turns(4, Start{found.model, found.view, found.world_from_object});
+        tbb::parallel_for(std::size_t{0}, turns.size(), [&](std::size_t i) {
+          if (i > 0) {
+            const Eigen::Vector3d direction = found.world_from_object.rotation().col(static_cast<int>(i - 1));
+            turns[i].world_from_object = Rigid3::Translation(centroid) * Rigid3::AxisAngle(direction, kHalfTurn) *
+                                         Rigid3::Translation(-centroid) * found.world_from_object;
+          }
+          quick_measure(&turns[i]);
+        });
+        const bool screen = found.score() >= options.polish_below;
+        std::vector<std::size_t> kept;
+        for (std::size_t i = 1; i < turns.size(); ++i)
+          if (!screen || turns[i].scene >= turns[0].scene - options.half_turn_margin) kept.push_back(i);
+        for (const Candidate& candidate : each(kept.size(), [&](std::size_t k) {
+               const Start& t = turns[kept[k]];
+               return evaluate(found.model, t.world_from_object, found.view);
              }))
           turned.push_back(candidate);
       }

@@ -59,6 +59,7 @@ struct DetectionOptions {
   int max_objects_per_cluster = 3;
   double absorb_share = 0.8;        // a cluster this much on an object found before is part of it
   bool try_half_turns = true;       // also try the best pose turned 180 degrees about each object axis
+  double half_turn_margin = 0.05;   // ... fully when its quick share is within this of the best pose's (all when the best is short of polish_below)
   double polish_below = 0.95;       // a best pose scoring below this (right ones score about 0.97-1): it and its
                                     // half turns get reverse_icp_rounds
   double polish_within = 0.25;      // ... when it scores at least min_score less this (a near miss; 1: always)
