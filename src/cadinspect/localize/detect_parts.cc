@@ -31,18 +31,32 @@ struct Candidate {
   double score() const { return std::min(scene, model_share); }
 };
 
+// The model at its pose seen from the sensor's centre: the database's camera looking at
+// the object's origin (its rays are the sensor's), and the model's depth there.
+struct SensorView {
+  Rigid3 cam_from_world;
+  Camera camera;
+  cv::Mat depth;  // CV_32F, 0 off the model
+};
+SensorView ViewFromSensor(const Raycaster& model, const Rigid3& world_from_object, const Eigen::Vector3d& viewpoint) {
+  const Eigen::Vector3d centre = world_from_object.translation();
+  const Eigen::Vector3d dir = (centre - viewpoint).normalized();
+  const Eigen::Vector3d up = std::abs(dir.z()) > 0.95 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
+  SensorView view{Rigid3::LookAt(viewpoint, centre, up), DatabaseCamera(), {}};
+  view.depth = Render(model, view.camera, view.cam_from_world * world_from_object, RenderOptions::DepthOnly()).depth;
+  return view;
+}
+
 // The model's points the depth camera would see at this pose (the model rendered on the
 // table plane), less those within `above` of the table plane (the detection removed them
 // from the scene).
 PointCloud VisibleModelPoints(const Raycaster& model, const Rigid3& world_from_object, const Eigen::Vector3d& viewpoint,
                               const PlaneFit& table, double above, double voxel_mm, double edge_jump_mm,
                               int edge_dropout_px) {
-  const Eigen::Vector3d centre = world_from_object.translation();
-  const Eigen::Vector3d dir = (centre - viewpoint).normalized();
-  const Eigen::Vector3d up = std::abs(dir.z()) > 0.95 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
-  const Rigid3 cam_from_world = Rigid3::LookAt(viewpoint, centre, up);
-  const Camera camera = DatabaseCamera();
-  const cv::Mat depth = Render(model, camera, cam_from_world * world_from_object, RenderOptions::DepthOnly()).depth;
+  const SensorView view = ViewFromSensor(model, world_from_object, viewpoint);
+  const Rigid3& cam_from_world = view.cam_from_world;
+  const Camera& camera = view.camera;
+  const cv::Mat& depth = view.depth;
   // What the sensor sees around the model: the table plane (n_c . X + d_c = 0 in the
   // camera's frame; along pixel ray (x', y', 1) its depth is -d_c / n_c . (x', y', 1)), 0
   // where the ray misses it. Without it the model's outline, where the sensor loses the
@@ -143,16 +157,15 @@ std::string Inadmissible(const PointCloud& cluster, const PlaneFit& table, const
 // margin_mm of the model's outline. 0 when fewer than 20 pixels can be judged.
 double SeenThroughShare(const Raycaster& model, const Rigid3& world_from_object, const Eigen::Vector3d& viewpoint,
                         const PointCloud& scene, double tolerance_mm, double margin_mm) {
-  const Eigen::Vector3d centre = world_from_object.translation();
-  const Eigen::Vector3d dir = (centre - viewpoint).normalized();
-  const Eigen::Vector3d up = std::abs(dir.z()) > 0.95 ? Eigen::Vector3d::UnitY() : Eigen::Vector3d::UnitZ();
-  const Rigid3 cam_from_world = Rigid3::LookAt(viewpoint, centre, up);
-  const Camera camera = DatabaseCamera();
-  const cv::Mat depth = Render(model, camera, cam_from_world * world_from_object, RenderOptions::DepthOnly()).depth;
+  const SensorView view = ViewFromSensor(model, world_from_object, viewpoint);
+  const Rigid3& cam_from_world = view.cam_from_world;
+  const Camera& camera = view.camera;
+  const cv::Mat& depth = view.depth;
   // Away from the outline by margin_mm (at the object's distance): a pose a few
   // millimetres off grazes past the real outline to the table behind.
   cv::Mat inside = depth > 0;
-  const int margin_px = static_cast<int>(std::ceil(margin_mm * camera.fx() / std::max(1.0, (centre - viewpoint).norm())));
+  const double distance = (world_from_object.translation() - viewpoint).norm();
+  const int margin_px = static_cast<int>(std::ceil(margin_mm * camera.fx() / std::max(1.0, distance)));
   if (margin_px > 0)
     cv::erode(inside, inside, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * margin_px + 1, 2 * margin_px + 1)));
   const cv::Rect box = cv::boundingRect(inside);

@@ -548,7 +548,7 @@ Registration MeasureFit(const PointCloud& source, const PointCloud& target, cons
 }
 
 // PCL's SampleConsensusInitialAlignment (the paper's).
-Registration SacIaPcl(const PointCloud& source, const std::vector<Fpfh>& source_fpfh, const PointCloud& target,
+static Registration SacIaPcl(const PointCloud& source, const std::vector<Fpfh>& source_fpfh, const PointCloud& target,
                       const std::vector<Fpfh>& target_fpfh, const SacIaOptions& options) {
   Registration r;
   if (source.size() < 3 || target.size() < 3) return r;
@@ -630,7 +630,7 @@ bool RigidFromPairs(const std::vector<Eigen::Vector3d>& from, const std::vector<
 // moved source point to its nearest target point (min(d^2, t^2) / t^2, t =
 // max_correspondence_mm); the lowest score wins. The sum stops as soon as it exceeds the
 // best so far (the same winner, sooner).
-Registration SacIaOwn(const PointCloud& source, const std::vector<Fpfh>& source_fpfh, const PointCloud& target,
+static Registration SacIaOwn(const PointCloud& source, const std::vector<Fpfh>& source_fpfh, const PointCloud& target,
                       const std::vector<Fpfh>& target_fpfh, const SacIaOptions& options) {
   Registration r;
   const std::size_t n_source = source.size(), n_target = target.size();
@@ -730,7 +730,7 @@ void IcpOptions::Check() const {
 }
 
 // PCL's IterativeClosestPoint(WithNormals), one iteration a call.
-Registration IcpPcl(const PointCloud& source, const RegistrationTarget& target, const Rigid3& initial,
+static Registration IcpPcl(const PointCloud& source, const RegistrationTarget& target, const Rigid3& initial,
                     const IcpOptions& options) {
   Registration r;
   r.target_from_source = initial;
@@ -786,7 +786,7 @@ Registration IcpPcl(const PointCloud& source, const RegistrationTarget& target, 
 // point, their distances (Kabsch). It stops when the step's matrix changes by less than
 // transformation_epsilon (squared Frobenius norm, as PCL), or when a step is degenerate
 // (the last finite pose is kept).
-Registration IcpOwn(const PointCloud& source, const RegistrationTarget& target, const Rigid3& initial,
+static Registration IcpOwn(const PointCloud& source, const RegistrationTarget& target, const Rigid3& initial,
                     const IcpOptions& options) {
   Registration r;
   r.target_from_source = initial;
