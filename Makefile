@@ -14,7 +14,10 @@ build: setup
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
 	cmake --build $(BUILD) -j $(JOBS)
 
-demo: build
+# The demo builds only the program it runs (its libraries, no tests or benchmarks: issue 20).
+demo: setup
+	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release $(CMAKE_FLAGS)
+	cmake --build $(BUILD) -j $(JOBS) --target cadinspect
 	$(BUILD)/apps/cadinspect/cadinspect demo --out demo-out --overwrite
 
 test: build
