@@ -3,13 +3,12 @@
 //     scene (recorded_scene.h) -> result.json with each object's model and pose;
 //   --simulate 1|2|3: the paper's experiments on the simulated cell;
 //   --write-sample: one simulated scene written as a recording, to try the first.
-#include <opencv2/imgcodecs.hpp>
-
 #include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <optional>
 #include <set>
 
@@ -66,7 +65,7 @@ int RunRecorded(const Options& o) {
   PointCloud cloud;
   std::optional<Rigid3> world_from_sensor;
   std::optional<Camera> depth_camera;  // with --depth: for the report's depth image
-  double depth_unit_mm = 1;
+  cv::Mat depth_mm;
   Json input = {{"models", o.models}};
   if (!o.cloud.empty()) {
     if (!o.intrinsics.empty()) throw InputError("<option>", "--intrinsics", "expected only with --depth");
@@ -77,9 +76,9 @@ int RunRecorded(const Options& o) {
     if (o.intrinsics.empty()) throw InputError("<option>", "--intrinsics", "expected the depth camera's JSON with --depth");
     if (o.units != "mm") throw InputError("<option>", "--units", "expected only with --cloud (a depth PNG's unit is depth_unit_mm)");
     const DepthCameraFile sensor = ReadDepthCameraJson(o.intrinsics);
-    cloud = ReadDepthPng(o.depth, sensor);
+    depth_mm = ReadDepthImageMm(o.depth, sensor);
+    cloud = DepthImageToCloud(depth_mm, sensor, o.depth);
     depth_camera = sensor.camera;
-    depth_unit_mm = sensor.depth_unit_mm;
     world_from_sensor = sensor.world_from_sensor;
     input["depth"] = o.depth;
     input["intrinsics"] = o.intrinsics;
@@ -151,9 +150,10 @@ int RunRecorded(const Options& o) {
     table["crop_max_mm"] = PointJson(r.table.crop_in_table.max().cast<double>());
     table["noise_mm"] = r.detection.noise_mm;
   }
+  std::map<std::string, double> stages = r.detection.seconds;
+  stages["table frame"] = r.table_seconds;
   Json stage_seconds = Json::object();
-  stage_seconds["table frame"] = r.table_seconds;
-  for (const auto& [stage, s] : r.detection.seconds) stage_seconds[stage] = s;
+  for (const auto& [stage, s] : stages) stage_seconds[stage] = s;
   const double total_s = seconds();
   // Against the truth (FORMATS.md's scoring), in the sensor's frame.
   Json scoring;
@@ -203,16 +203,10 @@ int RunRecorded(const Options& o) {
   report.title = "cadinspect locate: " + (o.depth.empty() ? o.cloud : o.depth);
   report.result = &r;
   report.meshes = &meshes;
-  report.stage_seconds = r.detection.seconds;
-  report.stage_seconds["table frame"] = r.table_seconds;
+  report.stage_seconds = stages;
   report.stage_seconds["model database"] = database_s;
-  if (depth_camera) {
-    cv::Mat raw = cv::imread(o.depth, cv::IMREAD_UNCHANGED);  // read (and checked) once already
-    if (!raw.empty()) {
-      raw.convertTo(report.depth_mm, CV_32F, depth_unit_mm);
-      report.camera = depth_camera;
-    }
-  }
+  report.camera = depth_camera;
+  report.depth_mm = depth_mm;
   WriteLocateReport(out / "report.html", report);
   if (!r.table.found) {
     std::cout << "locate: " << r.table.message << "; nothing located\n";

@@ -37,7 +37,7 @@ Json DepthCameraToJson(const DepthCameraFile& file) {
   return j;
 }
 
-PointCloud ReadDepthPng(const std::filesystem::path& path, const DepthCameraFile& sensor) {
+cv::Mat ReadDepthImageMm(const std::filesystem::path& path, const DepthCameraFile& sensor) {
   if (!std::filesystem::is_regular_file(path)) throw InputError(path.string(), "", "expected a 16-bit depth PNG");
   const cv::Mat raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
   if (raw.empty()) throw InputError(path.string(), "", "expected a readable 16-bit depth PNG");
@@ -50,9 +50,17 @@ PointCloud ReadDepthPng(const std::filesystem::path& path, const DepthCameraFile
                                             std::to_string(raw.cols) + " x " + std::to_string(raw.rows));
   cv::Mat depth_mm;
   raw.convertTo(depth_mm, CV_32F, sensor.depth_unit_mm);
+  return depth_mm;
+}
+
+PointCloud DepthImageToCloud(const cv::Mat& depth_mm, const DepthCameraFile& sensor, const std::filesystem::path& path) {
   PointCloud cloud = DepthToCloud(depth_mm, sensor.camera, Rigid3::Identity());
   if (cloud.empty()) throw InputError(path.string(), "", "expected at least one pixel with a depth (all are 0)");
   return cloud;
+}
+
+PointCloud ReadDepthPng(const std::filesystem::path& path, const DepthCameraFile& sensor) {
+  return DepthImageToCloud(ReadDepthImageMm(path, sensor), sensor, path);
 }
 
 void WriteDepthPng(const cv::Mat& depth_mm, double depth_unit_mm, const std::filesystem::path& path) {

@@ -45,6 +45,10 @@ Json DepthCameraToJson(const DepthCameraFile& file);
 // A depth PNG (one channel, 16 bits, the camera's size, 0 = no measurement) as a cloud in
 // the sensor's frame, in millimetres. InputError naming the file otherwise.
 PointCloud ReadDepthPng(const std::filesystem::path& path, const DepthCameraFile& sensor);
+// Its two steps: the PNG as depth in millimetres (CV_32F, 0 = none; the same errors), and
+// that depth as the cloud (InputError naming `path` when no pixel has a depth).
+cv::Mat ReadDepthImageMm(const std::filesystem::path& path, const DepthCameraFile& sensor);
+PointCloud DepthImageToCloud(const cv::Mat& depth_mm, const DepthCameraFile& sensor, const std::filesystem::path& path);
 // Writes a depth image in millimetres (CV_32F, 0 = none) as such a PNG, atomically;
 // InputError when a depth does not fit 16 bits at depth_unit_mm.
 void WriteDepthPng(const cv::Mat& depth_mm, double depth_unit_mm, const std::filesystem::path& path);
