@@ -73,3 +73,8 @@ if(CADINSPECT_VISP_FOUND)
 else()
   message(STATUS "track_bench: ViSP not found (libvisp-dev), no vpMbEdgeTracker peer")
 endif()
+
+# Model-based PnP per image and stage on Sample A (issue 20): the paper's render rounds
+# beside the keyframe method on the same captures (docs/BENCHMARKS.md).
+add_executable(pnp_bench pnp_bench.cc)
+target_link_libraries(pnp_bench PRIVATE cadinspect_inspect_pores cadinspect_sim)

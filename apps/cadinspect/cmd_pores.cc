@@ -17,7 +17,7 @@ namespace cadinspect::app {
 
 Action RegisterPores(CLI::App& app) {
   struct Options {
-    std::string sample = "b", shape, loop = "robocam", out, pore_list, printed, export_folder;
+    std::string sample = "b", shape, loop = "robocam", out, pore_list, printed, export_folder, pnp_method = "keyframe";
     double width = 40, height = 40, radius = 60, focal = 3000;
     std::vector<double> translation_error = {9, 22}, rotation_error = {0.2, 1.0};
     std::uint64_t seed = 1;
@@ -40,6 +40,10 @@ Action RegisterPores(CLI::App& app) {
   app.add_option("--export", o->export_folder,
                  "write the generated mold as files: DIR/nominal/ and DIR/printed/ (pores.json + STL), then inspect");
   app.add_option("--loop", o->loop, "robocam, digital_only, exhaustive_grid or offline_blocks")->capture_default_str();
+  app.add_option("--pnp-method", o->pnp_method,
+                 "model-based PnP: keyframe (keyframes kept per pose, patch alignment) or render_rounds (the paper's "
+                 "render and AKAZE match per round)")
+      ->capture_default_str();
   app.add_option("--singles", o->clogging.singles, "isolated clogged pores")->capture_default_str();
   app.add_option("--clusters", o->clogging.clusters, "clusters of clogged pores")->capture_default_str();
   app.add_option("--cluster-size", o->clogging.cluster_size, "pores per cluster")->capture_default_str();
@@ -69,6 +73,7 @@ Action RegisterPores(CLI::App& app) {
     o->station.Check();
     RoboCamOptions options;
     options.loop = ParsePoreLoop(o->loop);
+    options.pnp.method = ParseModelPnpMethod(o->pnp_method);
     if (o->pore_list.empty() && !o->printed.empty())
       throw InputError("<options>", "--printed", "expected with --pore-list");
     if (!o->pore_list.empty() && (!o->shape.empty() || !o->export_folder.empty()))

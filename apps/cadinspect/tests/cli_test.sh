@@ -102,6 +102,7 @@ done
 check pores-format 0 '"cadinspect.pores/1"' -- grep '"format"' "$work/pores/result.json"
 check pores-bad-shape 2 'shape' -- "$bin" pores --shape sphere --out "$work/pores2"
 check pores-bad-loop 2 'loop' -- "$bin" pores --loop fastest --out "$work/pores3"
+check pores-bad-pnp-method 2 "pnp.method" -- "$bin" pores --pnp-method fastest --out "$work/pores3b"
 check pores-bad-focal 2 'focal' -- "$bin" pores --focal 10 --out "$work/pores4"
 check pores-bad-rotation-error 2 "rotation-error" -- "$bin" pores --rotation-error 8 4 --out "$work/pores4b"
 check pores-bad-translation-error 2 "translation-error" -- "$bin" pores --translation-error -1 5 --out "$work/pores4c"

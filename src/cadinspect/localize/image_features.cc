@@ -1,7 +1,12 @@
 #include "cadinspect/localize/image_features.h"
 
 #include <algorithm>
+#include <cstdint>
+#include <cstring>
+#include <limits>
 #include <numeric>
+
+#include <opencv2/core/utility.hpp>
 
 #include "cadinspect/util/check.h"
 
@@ -40,10 +45,99 @@ ImageFeatures OrderedFeatures(const std::vector<cv::KeyPoint>& keypoints, const 
   return features;
 }
 
+namespace {
+
+// Binary descriptors as rows of 64-bit words (zero padded).
+std::vector<std::uint64_t> PackedRows(const cv::Mat& descriptors, int words) {
+  std::vector<std::uint64_t> packed(static_cast<std::size_t>(descriptors.rows) * static_cast<std::size_t>(words), 0);
+  for (int r = 0; r < descriptors.rows; ++r)
+    std::memcpy(packed.data() + static_cast<std::size_t>(r) * static_cast<std::size_t>(words), descriptors.ptr<std::uint8_t>(r),
+                static_cast<std::size_t>(descriptors.cols));
+  return packed;
+}
+
+struct Nearest {
+  int best = std::numeric_limits<int>::max(), second = std::numeric_limits<int>::max();
+  int index = -1;
+};
+
+// Rows [begin, end) of a against every row of b: each row's two nearest, and, when
+// `column` is given, each column's nearest row among these. Compiled twice, with and
+// without the POPCNT instruction (the CPU picks at load time): a popcount per word is
+// most of the work.
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+__attribute__((target_clones("popcnt", "default")))
+#endif
+void ScanRows(const std::uint64_t* pa, const std::uint64_t* pb, int words, int begin, int end, int nb, Nearest* rows,
+              Nearest* column) {
+  for (int i = begin; i < end; ++i) {
+    const std::uint64_t* x = pa + static_cast<std::size_t>(i) * static_cast<std::size_t>(words);
+    Nearest& row = rows[i];
+    for (int j = 0; j < nb; ++j) {
+      const std::uint64_t* y = pb + static_cast<std::size_t>(j) * static_cast<std::size_t>(words);
+      int d = 0;
+      for (int w = 0; w < words; ++w) d += __builtin_popcountll(x[w] ^ y[w]);
+      if (d < row.best) {
+        row.second = row.best;
+        row.best = d;
+        row.index = j;
+      } else if (d < row.second) {
+        row.second = d;
+      }
+      if (column && d < column[j].best) {
+        column[j].best = d;
+        column[j].index = i;
+      }
+    }
+  }
+}
+
+// Brute-force Hamming matching in one pass over the distance matrix: each row of a's
+// best and second-best distance in b, and each column of b's best row in a; ties go to
+// the lower index, as cv::BFMatcher gives them. Rows are split over threads, the column
+// minima reduced in a fixed order, so the result does not depend on the thread count.
+std::vector<std::pair<int, int>> HammingRatioMatches(const cv::Mat& a, const cv::Mat& b, double ratio, bool mutual) {
+  const int words = (a.cols + 7) / 8;
+  const std::vector<std::uint64_t> pa = PackedRows(a, words), pb = PackedRows(b, words);
+  const int na = a.rows, nb = b.rows;
+  std::vector<Nearest> rows(static_cast<std::size_t>(na));
+  constexpr int kChunk = 256;
+  const int chunks = (na + kChunk - 1) / kChunk;
+  std::vector<std::vector<Nearest>> columns(static_cast<std::size_t>(chunks), std::vector<Nearest>(mutual ? nb : 0));
+  cv::parallel_for_(cv::Range(0, chunks), [&](const cv::Range& range) {
+    for (int c = range.start; c < range.end; ++c)
+      ScanRows(pa.data(), pb.data(), words, c * kChunk, std::min(na, (c + 1) * kChunk), nb, rows.data(),
+               mutual ? columns[static_cast<std::size_t>(c)].data() : nullptr);
+  });
+  std::vector<int> back(static_cast<std::size_t>(nb), -1);
+  if (mutual)
+    for (int j = 0; j < nb; ++j) {
+      int best = std::numeric_limits<int>::max();
+      for (const std::vector<Nearest>& column : columns)  // chunks in row order: the lower row wins ties
+        if (column[static_cast<std::size_t>(j)].best < best) {
+          best = column[static_cast<std::size_t>(j)].best;
+          back[static_cast<std::size_t>(j)] = column[static_cast<std::size_t>(j)].index;
+        }
+    }
+  std::vector<std::pair<int, int>> pairs;
+  for (int i = 0; i < na; ++i) {
+    const Nearest& row = rows[static_cast<std::size_t>(i)];
+    if (row.index < 0 || !(row.best < ratio * row.second)) continue;
+    if (mutual && back[static_cast<std::size_t>(row.index)] != i) continue;
+    pairs.emplace_back(i, row.index);
+  }
+  return pairs;
+}
+
+}  // namespace
+
 std::vector<std::pair<int, int>> RatioMatches(const ImageFeatures& a, const ImageFeatures& b, int norm, double ratio,
                                               bool mutual) {
   std::vector<std::pair<int, int>> pairs;
   if (a.keypoints.size() < 2 || b.keypoints.size() < 2) return pairs;
+  if (norm == cv::NORM_HAMMING && a.descriptors.type() == CV_8U && b.descriptors.type() == CV_8U &&
+      a.descriptors.cols == b.descriptors.cols)
+    return HammingRatioMatches(a.descriptors, b.descriptors, ratio, mutual);
   cv::BFMatcher matcher(norm, false);
   std::vector<std::vector<cv::DMatch>> forward;
   matcher.knnMatch(a.descriptors, b.descriptors, forward, 2);

@@ -22,6 +22,8 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <memory>
 #include <string>
 
 #include "cadinspect/camera/camera.h"
@@ -40,7 +42,25 @@ struct AkazeOptions {
   void Check() const;  // InputError("<options>", "akaze.<field>", ...)
 };
 
+// How the pose is found (docs/PORES.md, "Model-based PnP"):
+//  - kRenderRounds: the paper's round (render at the pose, AKAZE on the render and on the
+//    capture, match, ray cast, patch alignment, PnP), repeated `rounds` times from each
+//    estimate. About 10 s per image at 2104 x 1560 (three renders and four AKAZE runs).
+//  - kKeyframe: the reference at a pose is a keyframe built once (a ModelPnpCache keeps
+//    it for the next image planned there): textured points on a grid with their 3D points
+//    by ray casting, and AKAZE features only when they are needed. First the keyframe's
+//    points are aligned to the capture where they are (patch alignment, no features):
+//    when the capture was taken near the pose (a rectified capture), that is the match.
+//    Otherwise AKAZE features at akaze_scale on both images are matched, refined by patch
+//    alignment at full size and solved by RANSAC. Then the pose is polished: a keyframe
+//    at the estimate, its points aligned where they are, PnP; until the step is below
+//    converged_* or `rounds` solves were made.
+enum class ModelPnpMethod { kRenderRounds, kKeyframe };
+std::string ToString(ModelPnpMethod method);
+ModelPnpMethod ParseModelPnpMethod(const std::string& name);  // InputError for an unknown name
+
 struct ModelPnpOptions {
+  ModelPnpMethod method = ModelPnpMethod::kKeyframe;
   AkazeOptions akaze;            // features on the render and on the capture
   double ratio = 0.8;            // Lowe's ratio test: best / second-best Hamming distance below this
   bool mutual = true;            // keep only mutual nearest neighbours (cross-check)
@@ -64,6 +84,10 @@ struct ModelPnpOptions {
   int ransac_iterations = 1000;  // cv::solvePnPRansac iterationsCount
   double ransac_reprojection_px = 2.0;  // its reprojectionError (inlier threshold)
   double ransac_confidence = 0.999;     // its confidence
+  // RANSAC's hypotheses from four points (cv::SOLVEPNP_AP3P, then EPnP on the inliers)
+  // instead of the iterative solver's six: with a quarter of the matches right (repeated
+  // pores), a minimal sample is all inliers four times as often. false: SOLVEPNP_ITERATIVE.
+  bool ransac_p3p = true;
   int min_inliers = 10;          // fewer RANSAC inliers: stop (kTooFewInliers)
   bool refine_lm = true;         // cv::solvePnPRefineLM on the inliers after RANSAC
   // After that refinement the inliers are chosen again among all matches with this
@@ -76,6 +100,21 @@ struct ModelPnpOptions {
   // An estimate farther than this from the planned pose is rejected (kDiverged).
   double max_translation_mm = 100;
   double max_rotation_deg = 20;
+  // kKeyframe: AKAZE runs on both images resized by this factor (positions are refined
+  // at full size by the patch alignment); 1: full size.
+  double akaze_scale = 0.5;
+  // kKeyframe: one textured point per square cell of this side (the strongest smallest
+  // eigenvalue of the patch's structure tensor whose 3D point lies on a smooth surface).
+  int track_cell_px = 32;
+  // kKeyframe: pyramid levels of the Lucas-Kanade that starts the keyframe's points in the
+  // capture (cv::calcOpticalFlowPyrLK; 3 follows ~30 px); 0: start where they are.
+  int track_pyramid_levels = 3;
+  // kKeyframe: the rounds also stop when the last step moved the inliers by less than
+  // this RMS in the image (0: off; see converged_mm).
+  double converged_px = 0.05;
+  // kKeyframe: aligning the keyframe's points where they are counts as a match when
+  // this share of the points with a 3D point end up PnP inliers; otherwise features are matched.
+  double track_min_inlier_share = 0.5;
   ShadingOptions shading;        // lights of the default reference render (Render() shaded)
   std::uint64_t seed = 1;        // cv::setRNGSeed before RANSAC (OpenCV's RANSAC also seeds itself)
 
@@ -101,28 +140,49 @@ struct ModelPnpResult {
   std::string message;           // one line on why it stopped, for reports and logs
   Rigid3 cam_from_world;         // the estimate; the planned pose when !success
   int rounds = 0;                // rounds run (a failed later round keeps the earlier estimate)
-  int render_keypoints = 0;      // of the last round
-  int captured_keypoints = 0;
+  int render_keypoints = 0;      // of the last round (kKeyframe: its keyframe's points or features)
+  int captured_keypoints = 0;    // AKAZE keypoints on the capture (kKeyframe: 0 when none were needed)
   int matches = 0;               // 2D-3D correspondences given to RANSAC (last round)
   int refined = 0;               // of which refined by patch alignment (the others were dropped)
   int inliers = 0;               // inliers of the final pose (last round; see final_inlier_px)
   double rms_reprojection_px = 0;  // over the inliers, with the final pose
   double translation_from_planned_mm = 0;  // distance between the camera centres
   double rotation_from_planned_deg = 0;
+  // Seconds per stage over all rounds: "render" (the reference at each round's pose),
+  // "akaze_render", "akaze_capture", "match", "raycast" (3D points of the matches),
+  // "refine" (patch alignment), "solve" (solvePnPRansac and the LM refinements).
+  std::map<std::string, double> seconds;
 };
 
 // Renders the reference grey image (CV_32F 0..1 or CV_8U) of the CAD at a pose, e.g.
 // RenderBacklit for mesh screens. Empty function: Render() shaded with options.shading.
 using ReferenceImageFn = std::function<cv::Mat(const Rigid3& cam_from_world)>;
 
+// Keyframes of the kKeyframe method by pose, to be reused by the next estimate that
+// starts at the same pose with the same camera, CAD, reference renderer and options (the
+// caller's promise: a cache belongs to one inspection). Not thread-safe.
+class ModelPnpCache {
+ public:
+  ModelPnpCache();
+  ~ModelPnpCache();
+  ModelPnpCache(const ModelPnpCache&) = delete;
+  ModelPnpCache& operator=(const ModelPnpCache&) = delete;
+  int keyframes() const;  // keyframes kept
+  void Clear();
+
+  struct Impl;
+  std::unique_ptr<Impl> impl;
+};
+
 // Estimates the pose `captured` (CV_8U, or CV_32F in 0..1, one channel, the camera's
 // size) was taken from, starting at planned_cam_from_world. `raycaster` holds the
 // nominal CAD. Expected failures are values (success = false, stop, message). Pinhole
 // cameras only (distortion is passed to OpenCV); deterministic for given inputs and seed.
+// `cache` (kKeyframe only; may be null) keeps the keyframe built at the planned pose.
 ModelPnpResult EstimatePoseModelPnp(const cv::Mat& captured, const Camera& camera,
                                     const Rigid3& planned_cam_from_world, const Raycaster& raycaster,
                                     const ModelPnpOptions& options = {},
-                                    const ReferenceImageFn& render_reference = {});
+                                    const ReferenceImageFn& render_reference = {}, ModelPnpCache* cache = nullptr);
 
 // The physical-domain rectification of §4.2.2, on SE(3). The arm was commanded to the
 // camera pose P_k (world_from_cam) and reached P̂ (as estimated by model-based PnP). If

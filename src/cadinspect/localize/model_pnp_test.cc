@@ -2,7 +2,10 @@
 // cancels a locally constant arm error; the 2D mask error measures pose quality.
 #include <gtest/gtest.h>
 
+#include <functional>
 #include <numbers>
+#include <string>
+#include <vector>
 
 #include "cadinspect/localize/model_pnp.h"
 #include "cadinspect/render/renderer.h"
@@ -76,16 +79,59 @@ TEST(ModelPnpTest, RecoversAKnownPoseOfABacklitMeshScreen) {
   const Rigid3 exact = Rigid3::LookAt({5, 3, 200}, {0, 0, 0}, {0, 1, 0});
   const cv::Mat captured = ApplySensor(RenderBacklit(true_raycaster, camera, exact), sensor, 0);
   const Rigid3 planned = Perturb(exact, 5.0, 2.0, 3);
-  const ModelPnpResult result =
-      EstimatePoseModelPnp(captured, camera, planned, nominal_raycaster, {},
-                           [&](const Rigid3& pose) { return RenderBacklit(nominal_raycaster, camera, pose); });
-  ASSERT_TRUE(result.success) << ToString(result.stop) << " " << result.message;
-  const double mm = CentreErrorMm(result.cam_from_world, exact);
-  const double deg = AngleErrorDeg(result.cam_from_world, exact);
-  std::printf("screen: %.4f mm, %.5f deg, %d inliers of %d matches, rms %.3f px, %d rounds\n", mm, deg,
-              result.inliers, result.matches, result.rms_reprojection_px, result.rounds);
-  EXPECT_LT(mm, 0.5);
-  EXPECT_LT(deg, 0.05);
+  for (ModelPnpMethod method : {ModelPnpMethod::kKeyframe, ModelPnpMethod::kRenderRounds}) {
+    ModelPnpOptions options;
+    options.method = method;
+    const ModelPnpResult result =
+        EstimatePoseModelPnp(captured, camera, planned, nominal_raycaster, options,
+                             [&](const Rigid3& pose) { return RenderBacklit(nominal_raycaster, camera, pose); });
+    if (!result.success) {
+      ADD_FAILURE() << ToString(method) << ": " << ToString(result.stop) << " " << result.message;
+      continue;
+    }
+    const double mm = CentreErrorMm(result.cam_from_world, exact);
+    const double deg = AngleErrorDeg(result.cam_from_world, exact);
+    std::printf("screen, %s: %.4f mm, %.5f deg, %d inliers of %d matches, rms %.3f px, %d rounds\n",
+                ToString(method).c_str(), mm, deg, result.inliers, result.matches, result.rms_reprojection_px,
+                result.rounds);
+    EXPECT_LT(mm, 0.5) << ToString(method);
+    EXPECT_LT(deg, 0.05) << ToString(method);
+  }
+}
+
+// RoboCam's second estimate: the rectified capture is taken near the planned pose, so
+// the keyframe built there for the first estimate (kept by the cache) is aligned where
+// it is and no feature is detected on that capture; with or without the cache the
+// answer is the same.
+TEST(ModelPnpTest, KeyframeCacheServesTheRectifiedCapture) {
+  const MeshScreenModel nominal = MakeMeshScreenModel(SampleBScreens());
+  const Raycaster raycaster(nominal.assembly);
+  const Camera camera = DefaultInspectionCamera();
+  SimCameraOptions sensor;
+  sensor.blur_sigma_px = 0.7;
+  const auto reference = [&](const Rigid3& pose) { return RenderBacklit(raycaster, camera, pose); };
+  const Rigid3 planned = Rigid3::LookAt({4, -2, 200}, {0, 0, 0}, {0, 1, 0});
+  const Rigid3 far_off = Perturb(planned, 6.0, 2.0, 5);    // where the arm went first
+  const Rigid3 near_plan = Perturb(planned, 0.6, 0.1, 8);  // where it went when rectified
+  const cv::Mat first = ApplySensor(RenderBacklit(raycaster, camera, far_off), sensor, 1);
+  const cv::Mat second = ApplySensor(RenderBacklit(raycaster, camera, near_plan), sensor, 2);
+  ModelPnpCache cache;
+  const ModelPnpResult a = EstimatePoseModelPnp(first, camera, planned, raycaster, {}, reference, &cache);
+  ASSERT_TRUE(a.success) << ToString(a.stop) << " " << a.message;
+  EXPECT_GT(a.captured_keypoints, 100) << "6 mm and 2 degrees off: the features are matched";
+  EXPECT_LT(CentreErrorMm(a.cam_from_world, far_off), 0.3);
+  EXPECT_EQ(cache.keyframes(), 1);
+  const ModelPnpResult b = EstimatePoseModelPnp(second, camera, planned, raycaster, {}, reference, &cache);
+  ASSERT_TRUE(b.success) << ToString(b.stop) << " " << b.message;
+  EXPECT_EQ(cache.keyframes(), 1) << "the planned pose's keyframe was reused";
+  EXPECT_EQ(b.captured_keypoints, 0) << "near the plan the keyframe is aligned without features";
+  EXPECT_LT(CentreErrorMm(b.cam_from_world, near_plan), 0.1);
+  EXPECT_LT(AngleErrorDeg(b.cam_from_world, near_plan), 0.02);
+  const ModelPnpResult b_alone = EstimatePoseModelPnp(second, camera, planned, raycaster, {}, reference);
+  EXPECT_EQ(b.cam_from_world.ToRowMajor(), b_alone.cam_from_world.ToRowMajor());
+  // Another start pose is another keyframe.
+  EstimatePoseModelPnp(second, camera, near_plan, raycaster, {}, reference, &cache);
+  EXPECT_EQ(cache.keyframes(), 2);
 }
 
 TEST(ModelPnpTest, IsDeterministic) {
@@ -140,6 +186,29 @@ TEST(ModelPnpTest, OptionsCheckNamesTheField) {
   } catch (const InputError& error) {
     EXPECT_EQ(error.key(), "ratio");
   }
+  for (auto [field, bad] : std::vector<std::pair<std::string, std::function<void(ModelPnpOptions*)>>>{
+           {"akaze_scale", [](ModelPnpOptions* o) { o->akaze_scale = 0; }},
+           {"track_cell_px", [](ModelPnpOptions* o) { o->track_cell_px = 2; }},
+           {"track_pyramid_levels", [](ModelPnpOptions* o) { o->track_pyramid_levels = -1; }},
+           {"converged_px", [](ModelPnpOptions* o) { o->converged_px = -1; }},
+           {"refine_patch_radius_px", [](ModelPnpOptions* o) { o->refine_patch_radius_px = 0; }}}) {
+    options = {};
+    bad(&options);
+    try {
+      options.Check();
+      ADD_FAILURE() << field;
+    } catch (const InputError& error) {
+      EXPECT_EQ(error.key(), field);
+    }
+  }
+  // The paper's rounds can keep AKAZE's positions.
+  options = {};
+  options.method = ModelPnpMethod::kRenderRounds;
+  options.refine_patch_radius_px = 0;
+  EXPECT_NO_THROW(options.Check());
+  EXPECT_EQ(ParseModelPnpMethod("render_rounds"), ModelPnpMethod::kRenderRounds);
+  EXPECT_EQ(ParseModelPnpMethod(ToString(ModelPnpMethod::kKeyframe)), ModelPnpMethod::kKeyframe);
+  EXPECT_THROW(ParseModelPnpMethod("fast"), InputError);
   options = {};
   options.akaze.octaves = 0;
   try {

@@ -44,6 +44,8 @@ void RoboCamOptions::Check() const {
   aggregation.Check();
   if (!(gate_diameters > 0 && gate_diameters <= 10)) throw InputError("<options>", "gate_diameters", "expected 0..10");
   if (capture_retries < 0 || capture_retries > 10) throw InputError("<options>", "capture_retries", "expected 0..10");
+  if (pnp_rounds_before_rectification < 1)
+    throw InputError("<options>", "pnp_rounds_before_rectification", "expected >= 1");
   for (double t : sweep_thresholds)
     if (!(t > 0 && t < 1)) throw InputError("<options>", "sweep_thresholds", "expected grey levels between 0 and 1");
 }
@@ -95,13 +97,21 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
       relaxed.ratio = std::max(options.pnp.ratio, 0.9);
       relaxed.ransac_reprojection_px = 2 * options.pnp.ransac_reprojection_px;
       relaxed.ransac_iterations = 4 * options.pnp.ransac_iterations;
-      const auto estimate_pose = [&](const cv::Mat& image_in, const Rigid3& start) {
-        ModelPnpResult r = EstimatePoseModelPnp(image_in, camera, start, raycaster, options.pnp, reference_image);
-        if (!r.success) r = EstimatePoseModelPnp(image_in, camera, start, raycaster, relaxed, reference_image);
+      // The keyframes at the planned pose (and at the poses aside) serve every estimate
+      // of this window: the first, the relaxed one, the rectified capture's.
+      ModelPnpCache cache;
+      const auto estimate_pose = [&](const cv::Mat& image_in, const Rigid3& start, int rounds) {
+        ModelPnpOptions strict = options.pnp, loose = relaxed;
+        strict.rounds = loose.rounds = std::min(rounds, options.pnp.rounds);
+        ModelPnpResult r = EstimatePoseModelPnp(image_in, camera, start, raycaster, strict, reference_image, &cache);
+        if (!r.success) r = EstimatePoseModelPnp(image_in, camera, start, raycaster, loose, reference_image, &cache);
         return r;
       };
+      // Before a physical rectification the estimate only tells the arm where to go, and
+      // the arm's own error there is far larger than a polished estimate's gain.
+      const int first_rounds = rectify ? options.pnp_rounds_before_rectification : options.pnp.rounds;
       t = Clock::now();
-      ModelPnpResult estimate = estimate_pose(captured, pose.cam_from_world);
+      ModelPnpResult estimate = estimate_pose(captured, pose.cam_from_world, first_rounds);
       image.pnp_seconds += Since(t);
       Rigid3 commanded_for_estimate = pose.cam_from_world;  // what the arm was told for that image
       // Still unknown: command the arm a little aside (5 mm, then 10 mm along the image's
@@ -119,7 +129,7 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
         ++out.captures;
         out.seconds["capture"] += Since(t2);
         t2 = Clock::now();
-        estimate = estimate_pose(captured, aside);
+        estimate = estimate_pose(captured, aside, first_rounds);
         image.pnp_seconds += Since(t2);
         commanded_for_estimate = aside;
         ++image.retries;
@@ -140,7 +150,7 @@ RoboCamResult RunRoboCam(const MeshScreenModel& nominal, const Camera& camera, c
         ++out.captures;
         out.seconds["capture"] += Since(t);
         t = Clock::now();
-        estimate = estimate_pose(captured, pose.cam_from_world);
+        estimate = estimate_pose(captured, pose.cam_from_world, options.pnp.rounds);
         image.pnp_seconds += Since(t);
       }
       out.seconds["pnp"] += image.pnp_seconds;

@@ -64,6 +64,9 @@ struct RoboCamOptions {
     p.max_displacement_px = 0;
     return p;
   }();
+  // Model-based PnP rounds (at most pnp.rounds) for the estimate that only commands the
+  // physical rectification; the rectified capture's estimate gets pnp.rounds.
+  int pnp_rounds_before_rectification = 2;
   InspectableRegionOptions region = [] {
     InspectableRegionOptions r;
     r.max_cosine_distance = 0.02;  // the paper's Euclidean T1 = 0.2 (above)
