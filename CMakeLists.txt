@@ -14,6 +14,17 @@ option(CADINSPECT_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 option(CADINSPECT_TESTS "Build the tests" ON)
 option(CADINSPECT_BENCH "Build the benchmarks" ON)
 option(CADINSPECT_NATIVE "Optimise for this machine's CPU (-march=native)" OFF)
+# Unity build (issue 20): each target's sources compiled in batches of a few files, so
+# that the heavy headers (OpenCV, Eigen, PCL, OpenCASCADE, CLI11) are parsed once per
+# batch, not once per file. Halves a first build on two cores; the batches are small
+# enough to keep both cores busy. OFF for quicker incremental builds while developing
+# (one edited file recompiles alone). docs/BENCHMARKS.md, "First build".
+option(CADINSPECT_UNITY "Compile each target's sources in batches (unity build)" ON)
+set(CADINSPECT_UNITY_BATCH 6 CACHE STRING "Sources per unity batch")
+if(CADINSPECT_UNITY AND NOT CADINSPECT_FUZZ)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE ${CADINSPECT_UNITY_BATCH})
+endif()
 
 if(CADINSPECT_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)

@@ -104,7 +104,7 @@ Action RegisterTrack(CLI::App& app) {
   return [o]() {
     o->handheld.Check();
     const Sequence sequence = ReadSequence(o->sequence);
-    std::vector<Viewpoint> viewpoints;
+    std::vector<GuideViewpoint> viewpoints;
     if (!o->plan.empty()) {
       viewpoints = ViewpointsFromPlan(ReadPlanViewpoints(o->plan), sequence.assembly, o->plan);
     } else {

@@ -5,7 +5,7 @@ cadinspect_module(util DEPS nlohmann_json::nlohmann_json spdlog::spdlog TBB::tbb
 add_library(cadinspect_testing INTERFACE)
 target_include_directories(cadinspect_testing INTERFACE ${CADINSPECT_SOURCE_ROOT})
 target_compile_definitions(cadinspect_testing INTERFACE
-  CADINSPECT_SHARED_DIR="${CADINSPECT_SHARED_DIR}")
+  CADINSPECT_SHARED_DIR="${CADINSPECT_SHARED_DIR}" CADINSPECT_REPOSITORY_DIR="${PROJECT_SOURCE_DIR}")
 
 set(CADINSPECT_OCCT_LIBS TKernel TKMath TKG3d TKBRep TKTopAlgo TKMesh TKXSBase TKSTEP TKXDESTEP
     TKXCAF TKLCAF TKCAF TKCDF TKV3d TKService TKPrim)

@@ -29,8 +29,8 @@
 namespace cadinspect {
 namespace {
 
-constexpr int kWidth = 1280;
-constexpr int kHeight = 1024;
+constexpr int kSensorWidth = 1280;
+constexpr int kSensorHeight = 1024;
 constexpr double kPixelMm = 0.0055;
 constexpr double kMagnification = 0.5;
 constexpr double kF = kMagnification / kPixelMm;  // 90.909 px/mm
@@ -39,8 +39,8 @@ constexpr double kStandoffMm = 100.0;  // TelecentricCalibrationOptions' default
 // The true principal point; the calibration folds it into the translations.
 constexpr double kTrueCx = 652.3;
 constexpr double kTrueCy = 498.1;
-constexpr double kFoldedCx = kWidth / 2.0 - 0.5;
-constexpr double kFoldedCy = kHeight / 2.0 - 0.5;
+constexpr double kFoldedCx = kSensorWidth / 2.0 - 0.5;
+constexpr double kFoldedCy = kSensorHeight / 2.0 - 0.5;
 
 double Degrees(double radians) { return radians * 180.0 / std::numbers::pi; }
 double Radians(double degrees) { return degrees * std::numbers::pi / 180.0; }
@@ -54,7 +54,7 @@ std::vector<Eigen::Vector3d> BoardCorners() {
 }
 
 Camera TrueCamera(double fx = kF, double fy = kF) {
-  return Camera::Telecentric(kWidth, kHeight, fx, fy, kTrueCx, kTrueCy);
+  return Camera::Telecentric(kSensorWidth, kSensorHeight, fx, fy, kTrueCx, kTrueCy);
 }
 
 std::vector<Eigen::Vector2d> Project(const Camera& camera, const Rigid3& cam_from_board,
@@ -91,7 +91,7 @@ Rigid3 RandomView(const Camera& camera, std::mt19937* rng) {
     Eigen::Matrix3d rotation;
     rotation << x, z.cross(x), z;
     // Board centre (4, 3) near the image centre.
-    const Eigen::Vector2d target(kWidth / 2.0 + shift(*rng), kHeight / 2.0 + shift(*rng));
+    const Eigen::Vector2d target(kSensorWidth / 2.0 + shift(*rng), kSensorHeight / 2.0 + shift(*rng));
     const Eigen::Vector3d centre_in_cam = rotation * Eigen::Vector3d(4, 3, 0);
     const Eigen::Vector3d translation((target.x() - camera.cx()) / camera.fx() - centre_in_cam.x(),
                                       (target.y() - camera.cy()) / camera.fy() - centre_in_cam.y(),
@@ -184,7 +184,7 @@ TEST(TelecentricCalibrationTest, RecoversASimulatedCamera) {
     TelecentricCalibrationOptions options;
     options.square_pixels = square;
     const TelecentricCalibrationResult result =
-        CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight, options);
+        CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight, options);
     SCOPED_TRACE(square ? "square pixels" : "separate fx, fy");
     EXPECT_TRUE(result.converged) << result.message;
     EXPECT_NEAR(result.magnification / kMagnification - 1, 0, 1e-6);
@@ -214,7 +214,7 @@ TEST(TelecentricCalibrationTest, RecoversASimulatedCamera) {
 TEST(TelecentricCalibrationTest, RecoversASimulatedCameraFromNoisyCorners) {
   const Scene scene = MakeScene(TrueCamera(), 12, kNoisePx, 2);
   const TelecentricCalibrationResult result =
-      CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight);
+      CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight);
   EXPECT_TRUE(result.converged) << result.message;
   const double magnification_error = result.magnification / kMagnification - 1;
   EXPECT_LT(std::abs(magnification_error), 1e-3);
@@ -245,7 +245,7 @@ TEST(TelecentricCalibrationTest, SeparatesNonSquarePixels) {
   const double fx = kF, fy = 1.02 * kF;
   const Scene scene = MakeScene(TrueCamera(fx, fy), 12, kNoisePx, 3);
   const TelecentricCalibrationResult result =
-      CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight);
+      CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight);
   EXPECT_TRUE(result.converged) << result.message;
   EXPECT_LT(std::abs(result.fx / fx - 1), 1e-3);
   EXPECT_LT(std::abs(result.fy / fy - 1), 1e-3);
@@ -256,7 +256,7 @@ TEST(TelecentricCalibrationTest, SeparatesNonSquarePixels) {
   TelecentricCalibrationOptions square;
   square.square_pixels = true;
   const TelecentricCalibrationResult forced =
-      CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight, square);
+      CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight, square);
   EXPECT_GT(forced.rms_px, 5 * result.rms_px);
   std::cout << "non-square: fx error " << result.fx / fx - 1 << ", fy error " << result.fy / fy - 1
             << ", rms " << result.rms_px << " px; forced square rms " << forced.rms_px << " px\n";
@@ -266,7 +266,7 @@ TEST(TelecentricCalibrationTest, ClosedFormIsCloseAndTheRefinementLowersTheError
   // Exact points: the closed form is exact (with fx != fy too).
   const Scene exact = MakeScene(TrueCamera(kF, 1.02 * kF), 10, 0.0, 4);
   const TelecentricCalibrationResult exact_start =
-      TelecentricClosedForm(exact.board_points, exact.image_points, kWidth, kHeight);
+      TelecentricClosedForm(exact.board_points, exact.image_points, kSensorWidth, kSensorHeight);
   EXPECT_NEAR(exact_start.fx / kF, 1.0, 1e-9);
   EXPECT_NEAR(exact_start.fy / (1.02 * kF), 1.0, 1e-9);
   EXPECT_LT(MaxRotationError(exact_start, exact), 1e-7);
@@ -275,14 +275,14 @@ TEST(TelecentricCalibrationTest, ClosedFormIsCloseAndTheRefinementLowersTheError
 
   const Scene scene = MakeScene(TrueCamera(kF, 1.02 * kF), 10, kNoisePx, 5);
   const TelecentricCalibrationResult start =
-      TelecentricClosedForm(scene.board_points, scene.image_points, kWidth, kHeight);
+      TelecentricClosedForm(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight);
   EXPECT_EQ(start.iterations, 0);
   EXPECT_FALSE(start.converged);
   EXPECT_LT(std::abs(start.fx / kF - 1), 0.02);
   EXPECT_LT(std::abs(start.fy / (1.02 * kF) - 1), 0.02);
   EXPECT_LT(Degrees(MaxRotationError(start, scene)), 2.0);
   const TelecentricCalibrationResult refined =
-      CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight);
+      CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight);
   EXPECT_DOUBLE_EQ(refined.initial_rms_px, start.rms_px);
   EXPECT_LT(refined.rms_px, start.rms_px);
   EXPECT_GT(refined.iterations, 0);
@@ -290,7 +290,7 @@ TEST(TelecentricCalibrationTest, ClosedFormIsCloseAndTheRefinementLowersTheError
   TelecentricCalibrationOptions no_refinement;
   no_refinement.max_iterations = 0;
   const TelecentricCalibrationResult unrefined =
-      CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight, no_refinement);
+      CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight, no_refinement);
   EXPECT_DOUBLE_EQ(unrefined.fx, start.fx);
   EXPECT_DOUBLE_EQ(unrefined.rms_px, start.rms_px);
   std::cout << "closed form: fx error " << start.fx / kF - 1 << ", fy error "
@@ -315,7 +315,7 @@ TEST(TelecentricCalibrationTest, ConvergesWithNearlyFrontalViews) {
     AddNoise(&scene.image_points.back(), kNoisePx, &rng);
   }
   const TelecentricCalibrationResult result =
-      CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight);
+      CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight);
   EXPECT_TRUE(result.converged) << result.message;
   EXPECT_LT(result.iterations, 100);
   EXPECT_LT(std::abs(result.fx / kF - 1), 1e-3);
@@ -331,11 +331,11 @@ TEST(TelecentricCalibrationTest, ConvergesWithNearlyFrontalViews) {
 TEST(TelecentricCalibrationTest, MirrorAmbiguityFollowsTheFacingHint) {
   const Scene scene = MakeScene(TrueCamera(), 8, kNoisePx, 6);
   const TelecentricCalibrationResult result =
-      CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight);
+      CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight);
   TelecentricCalibrationOptions flipped;
   flipped.facing_hint = Eigen::Vector2d(0.0, 1.0);
   const TelecentricCalibrationResult mirrored =
-      CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight, flipped);
+      CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight, flipped);
   EXPECT_NEAR(mirrored.fx, result.fx, 1e-9 * kF);
   EXPECT_NEAR(mirrored.rms_px, result.rms_px, 1e-9);
   for (size_t view = 0; view < 8; ++view) {
@@ -406,12 +406,12 @@ TEST(TelecentricCalibrationTest, TurntableViewsNeedSquarePixels) {
     AddNoise(&scene.image_points.back(), kNoisePx, &rng);
   }
   testing::ExpectInputErrorAt(
-      [&] { CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight); },
+      [&] { CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight); },
       "<calibration>", "square_pixels", "cannot separate fx from fy");
   TelecentricCalibrationOptions options;
   options.square_pixels = true;
   const TelecentricCalibrationResult result =
-      CalibrateTelecentric(scene.board_points, scene.image_points, kWidth, kHeight, options);
+      CalibrateTelecentric(scene.board_points, scene.image_points, kSensorWidth, kSensorHeight, options);
   EXPECT_TRUE(result.converged) << result.message;
   EXPECT_LT(std::abs(result.magnification / kMagnification - 1), 1e-3);
   EXPECT_LT(Degrees(MaxRotationError(result, scene)), 0.05);  // table leans image-up: the hint
@@ -421,8 +421,8 @@ TEST(TelecentricCalibrationTest, RejectsBadInput) {
   const Scene scene = MakeScene(TrueCamera(), 4, 0.0, 8);
   auto calibrate = [](std::vector<std::vector<Eigen::Vector3d>> board,
                       std::vector<std::vector<Eigen::Vector2d>> image,
-                      TelecentricCalibrationOptions options = {}, int width = kWidth) {
-    return [=] { CalibrateTelecentric(board, image, width, kHeight, options); };
+                      TelecentricCalibrationOptions options = {}, int width = kSensorWidth) {
+    return [=] { CalibrateTelecentric(board, image, width, kSensorHeight, options); };
   };
   const std::string file = "<calibration>";
   testing::ExpectInputErrorAt(calibrate({}, {}), file, "board_points", "at least one view");
@@ -572,7 +572,7 @@ TEST(TableCentreTest, RejectsCorruptedTracks) {
   const Turntable table;
   std::mt19937 rng(24);
   auto tracks = table.Tracks(360, 1.0, kNoisePx, &rng);
-  std::uniform_real_distribution<double> u(0, kWidth), v(0, kHeight);
+  std::uniform_real_distribution<double> u(0, kSensorWidth), v(0, kSensorHeight);
   for (auto& pixel : tracks[5]) pixel = Eigen::Vector2d(u(rng), v(rng));
   for (auto& pixel : tracks[17]) pixel += Eigen::Vector2d(3.0, 4.0);  // 5 px off
   const TableCentreResult result = FitTableCentre(tracks);
@@ -647,7 +647,7 @@ TEST(TableCentreTest, CentreOnPlaneIsTheTurntableAxis) {
   TelecentricCalibrationOptions options;
   options.square_pixels = true;
   const TelecentricCalibrationResult calibration =
-      CalibrateTelecentric(board_points, image_points, kWidth, kHeight, options);
+      CalibrateTelecentric(board_points, image_points, kSensorWidth, kSensorHeight, options);
   const TableCentreResult centre = FitTableCentre(table.Tracks(360, 1.0, kNoisePx, &rng));
   ASSERT_TRUE(centre.found);
   const Eigen::Vector3d centre_in_board =

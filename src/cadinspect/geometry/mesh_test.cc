@@ -16,7 +16,7 @@ using V = Eigen::Vector3f;
 std::vector<V> SquareSoup() { return {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 0, 0}, {1, 1, 0}, {0, 1, 0}}; }
 
 template <typename F>
-void ExpectInputErrorNaming(F&& build, const std::string& source) {
+void ExpectInputErrorFromSource(F&& build, const std::string& source) {
   try {
     build();
     ADD_FAILURE() << "expected an InputError";
@@ -102,18 +102,18 @@ TEST(Mesh, DropsDegenerateTriangles) {
 
 TEST(Mesh, FromIndexedErrors) {
   const std::vector<V> vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}};
-  ExpectInputErrorNaming([&] { Mesh::FromIndexed(vertices, {{0, 1, 3}}, "out_of_range.obj"); },
+  ExpectInputErrorFromSource([&] { Mesh::FromIndexed(vertices, {{0, 1, 3}}, "out_of_range.obj"); },
                          "out_of_range.obj");
-  ExpectInputErrorNaming([&] { Mesh::FromIndexed(vertices, {}, "empty.obj"); }, "empty.obj");
-  ExpectInputErrorNaming([&] { Mesh::FromIndexed(vertices, {{0, 0, 1}, {1, 2, 2}}, "flat.obj"); },
+  ExpectInputErrorFromSource([&] { Mesh::FromIndexed(vertices, {}, "empty.obj"); }, "empty.obj");
+  ExpectInputErrorFromSource([&] { Mesh::FromIndexed(vertices, {{0, 0, 1}, {1, 2, 2}}, "flat.obj"); },
                          "flat.obj");
   std::vector<V> bad = vertices;
   bad[1].x() = std::numeric_limits<float>::infinity();
-  ExpectInputErrorNaming([&] { Mesh::FromIndexed(bad, {{0, 1, 2}}, "infinite.obj"); },
+  ExpectInputErrorFromSource([&] { Mesh::FromIndexed(bad, {{0, 1, 2}}, "infinite.obj"); },
                          "infinite.obj");
   std::vector<V> soup = SquareSoup();
   soup[2].y() = std::nanf("");
-  ExpectInputErrorNaming([&] { Mesh::FromSoup(soup, "nan.stl"); }, "nan.stl");
+  ExpectInputErrorFromSource([&] { Mesh::FromSoup(soup, "nan.stl"); }, "nan.stl");
   soup.pop_back();
   EXPECT_THROW(Mesh::FromSoup(soup, "short.stl"), InternalError);
 }

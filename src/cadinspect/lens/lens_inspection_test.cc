@@ -16,10 +16,6 @@
 namespace cadinspect {
 namespace {
 
-std::filesystem::path RepositoryRoot() {
-  return std::filesystem::path(__FILE__).parent_path().parent_path().parent_path().parent_path();
-}
-
 // A small lens and sensor, so that the whole chain (plan, simulate, inspect) runs in
 // seconds: 140 x 70 mm, a 480 x 360 sensor (the paper's pixel and focal length).
 LensSetupOptions SmallSetupOptions() {
@@ -47,7 +43,7 @@ struct Fixture {
 const Fixture& Shared() {
   static const std::unique_ptr<Fixture> fixture = [] {
     auto f = std::make_unique<Fixture>();
-    const FuzzyResolutionSystem rules = ReadFuzzyRules(RepositoryRoot() / "data/lens/resolution_rules.json");
+    const FuzzyResolutionSystem rules = ReadFuzzyRules(testing::RepositoryDir() / "data/lens/resolution_rules.json");
     f->setup = PlanLens(SmallSetupOptions(), f->guideline, rules);
     f->simulation.lenses = 6;
     f->simulation.keep_images_lenses = 0;

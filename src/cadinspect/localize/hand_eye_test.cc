@@ -2,6 +2,8 @@
 // checkerboard views (paper 003 §3.2).
 #include <gtest/gtest.h>
 
+#include "cadinspect/testing/testing.h"
+
 #include <numbers>
 
 #include "cadinspect/localize/hand_eye.h"
@@ -10,7 +12,7 @@
 namespace cadinspect {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using testing::kDeg;
 
 const HandEyeSimulation& Simulation() {
   static const HandEyeSimulation simulation = SimulateHandEyeViews(DefaultInspectionCamera());

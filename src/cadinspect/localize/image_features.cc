@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include <opencv2/core/utility.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include "cadinspect/util/check.h"
 
@@ -19,6 +20,14 @@ cv::Mat ToGrey8(const cv::Mat& image) {
   cv::Mat grey;
   image.convertTo(grey, CV_8U, 255.0);  // saturating
   return grey;
+}
+
+cv::Mat SmoothedFloat(const cv::Mat& grey, double sigma) {
+  CADINSPECT_CHECK(grey.channels() == 1) << "grey images only";
+  cv::Mat out;
+  grey.convertTo(out, CV_32F, grey.depth() == CV_8U ? 1.0 / 255.0 : 1.0);
+  if (sigma > 0) cv::GaussianBlur(out, out, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
+  return out;
 }
 
 ImageFeatures OrderedFeatures(const std::vector<cv::KeyPoint>& keypoints, const cv::Mat& descriptors, int max_features) {

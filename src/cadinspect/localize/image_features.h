@@ -13,6 +13,10 @@ namespace cadinspect {
 // A one-channel image as 8-bit grey: CV_8U as it is, float (0..1) scaled and saturated.
 cv::Mat ToGrey8(const cv::Mat& image);
 
+// A one-channel image as CV_32F in 0..1 (CV_8U scaled by 1/255, float as it is),
+// smoothed by a Gaussian of `sigma` pixels (0: none), borders replicated.
+cv::Mat SmoothedFloat(const cv::Mat& grey, double sigma);
+
 struct ImageFeatures {
   std::vector<cv::KeyPoint> keypoints;
   cv::Mat descriptors;  // one row per keypoint

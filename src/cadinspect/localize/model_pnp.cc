@@ -90,7 +90,7 @@ std::string ToString(ModelPnpStop stop) {
 
 namespace {
 
-constexpr double kRadToDeg = 180.0 / std::numbers::pi;
+constexpr double kDegreesPerRadian = 180.0 / std::numbers::pi;
 
 using Clock = std::chrono::steady_clock;
 using Seconds = std::map<std::string, double>;
@@ -146,14 +146,6 @@ bool DepthIsSmooth(const cv::Mat& depth, const cv::Point2f& pt, double max_relat
   }
   if (max_relative_step <= 0) return true;
   return high - low <= max_relative_step * depth.at<float>(cy, cx);
-}
-
-// Float copy (0..1) of a grey image, smoothed by a Gaussian of `sigma` pixels (0: none).
-cv::Mat SmoothedFloat(const cv::Mat& grey, double sigma) {
-  cv::Mat out;
-  grey.convertTo(out, CV_32F, grey.depth() == CV_8U ? 1.0 / 255.0 : 1.0);
-  if (sigma > 0) cv::GaussianBlur(out, out, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
-  return out;
 }
 
 // Lucas-Kanade alignment (translation, zero-mean patches, inverse compositional) of
@@ -833,10 +825,10 @@ ModelPnpResult EstimatePoseModelPnp(const cv::Mat& captured, const Camera& camer
       break;
     }
     const double moved_mm = (CameraCentre(outcome.cam_from_world) - CameraCentre(current)).norm();
-    const double turned_deg = outcome.cam_from_world.RotationAngleTo(current) * kRadToDeg;
+    const double turned_deg = outcome.cam_from_world.RotationAngleTo(current) * kDegreesPerRadian;
     const double from_planned_mm =
         (CameraCentre(outcome.cam_from_world) - CameraCentre(planned_cam_from_world)).norm();
-    const double from_planned_deg = outcome.cam_from_world.RotationAngleTo(planned_cam_from_world) * kRadToDeg;
+    const double from_planned_deg = outcome.cam_from_world.RotationAngleTo(planned_cam_from_world) * kDegreesPerRadian;
     if (from_planned_mm > options.max_translation_mm || from_planned_deg > options.max_rotation_deg) {
       std::ostringstream message;
       message << "round " << round + 1 << " estimate is " << from_planned_mm << " mm, " << from_planned_deg

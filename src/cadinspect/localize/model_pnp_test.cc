@@ -2,6 +2,8 @@
 // cancels a locally constant arm error; the 2D mask error measures pose quality.
 #include <gtest/gtest.h>
 
+#include "cadinspect/testing/testing.h"
+
 #include <functional>
 #include <numbers>
 #include <string>
@@ -17,7 +19,7 @@
 namespace cadinspect {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using testing::kDeg;
 
 Eigen::Vector3d Centre(const Rigid3& cam_from_world) { return cam_from_world.Inverse().translation(); }
 double CentreErrorMm(const Rigid3& a, const Rigid3& b) { return (Centre(a) - Centre(b)).norm(); }

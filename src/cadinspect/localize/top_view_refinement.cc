@@ -190,13 +190,6 @@ bool SampleBilinear(const cv::Mat& image, double x, double y, float* value) {
   return true;
 }
 
-cv::Mat SmoothedFloat(const cv::Mat& grey8, double sigma) {
-  cv::Mat out;
-  grey8.convertTo(out, CV_32F, 1.0 / 255.0);
-  if (sigma > 0) cv::GaussianBlur(out, out, cv::Size(0, 0), sigma, sigma, cv::BORDER_REPLICATE);
-  return out;
-}
-
 Eigen::Matrix3d ToEigen(const cv::Mat& h) {
   Eigen::Matrix3d m;
   for (int i = 0; i < 3; ++i)

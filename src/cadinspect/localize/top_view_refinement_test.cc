@@ -24,7 +24,7 @@
 namespace cadinspect {
 namespace {
 
-constexpr double kDeg = std::numbers::pi / 180.0;
+using testing::kDeg;
 constexpr double kCameraHeightMm = 250;
 constexpr double kPlateTopMm = 8;
 

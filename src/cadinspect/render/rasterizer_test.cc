@@ -17,6 +17,7 @@
 #include "cadinspect/render/raycaster.h"
 #include "cadinspect/render/renderer.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/testing/images.h"
 #include "cadinspect/testing/scenes.h"
 #include "cadinspect/util/parallel.h"
 
@@ -28,12 +29,7 @@ using Method = RenderOptions::Method;
 using testing::MakeScene;
 using testing::PlacedMesh;
 
-bool BitEqual(const cv::Mat& a, const cv::Mat& b) {
-  if (a.size() != b.size() || a.type() != b.type()) return false;
-  for (int r = 0; r < a.rows; ++r)
-    if (std::memcmp(a.ptr(r), b.ptr(r), a.cols * a.elemSize()) != 0) return false;
-  return true;
-}
+using testing::BitEqual;
 
 struct Comparison {
   int pixels = 0;

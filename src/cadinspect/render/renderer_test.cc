@@ -12,6 +12,7 @@
 #include "cadinspect/geometry/primitives.h"
 #include "cadinspect/render/raycaster.h"
 #include "cadinspect/util/error.h"
+#include "cadinspect/testing/images.h"
 #include "cadinspect/testing/scenes.h"
 #include "cadinspect/util/parallel.h"
 
@@ -95,12 +96,7 @@ double InnerRadius(const Mesh& mesh) {
 
 int CountEqual(const cv::Mat& mat, int value) { return cv::countNonZero(mat == value); }
 
-bool BitEqual(const cv::Mat& a, const cv::Mat& b) {
-  if (a.size() != b.size() || a.type() != b.type()) return false;
-  for (int r = 0; r < a.rows; ++r)
-    if (std::memcmp(a.ptr(r), b.ptr(r), a.cols * a.elemSize()) != 0) return false;
-  return true;
-}
+using testing::BitEqual;
 
 const Eigen::Vector3d kBoxSize(40, 30, 20);
 

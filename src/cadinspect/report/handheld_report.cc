@@ -21,12 +21,6 @@ cv::Scalar StateColour(Decision decision) {
   return decision == Decision::kOk ? kOk : decision == Decision::kNok ? kNok : kUndecided;
 }
 
-std::string Fixed(double value, int digits = 1) {
-  char text[64];
-  std::snprintf(text, sizeof(text), "%.*f", digits, value);
-  return text;
-}
-
 void Label(cv::Mat* image, const std::string& text, cv::Point at, double scale, const cv::Scalar& colour) {
   const int thickness = std::max(1, static_cast<int>(std::lround(scale * 1.5)));
   cv::putText(*image, text, at, cv::FONT_HERSHEY_SIMPLEX, 0.5 * scale, cv::Scalar(0, 0, 0), thickness + 2, cv::LINE_AA);
@@ -35,7 +29,7 @@ void Label(cv::Mat* image, const std::string& text, cv::Point at, double scale, 
 
 // Beyond the assembly report's style (AssemblyReportStyle): the frames column, frames
 // side by side, the video.
-constexpr const char* kStyle = R"(
+constexpr const char* kHandheldStyle = R"(
 table.elements td.frames { text-align: left; font-size: 0.85em; max-width: 18em; }
 section.frames figure { display: inline-block; margin: 0.3em; vertical-align: top; }
 section.frames figcaption { font-size: 0.8em; color: #555; }
@@ -58,7 +52,7 @@ std::string QualityPlot(const HandheldResult& result) {
   svg << "<rect x=\"" << left << "\" y=\"" << top << "\" width=\"" << width - left - 10 << "\" height=\""
       << height - top - bottom << "\" fill=\"#fafafa\" stroke=\"#ccc\"/>";
   for (double q : {0.0, 0.5, 1.0})
-    svg << "<text x=\"4\" y=\"" << y(q) + 4 << "\" font-size=\"11\">" << Fixed(q) << "</text>";
+    svg << "<text x=\"4\" y=\"" << y(q) + 4 << "\" font-size=\"11\">" << Fixed(q, 1) << "</text>";
   svg << "<text x=\"" << left << "\" y=\"" << height - 6 << "\" font-size=\"11\">frame " << static_cast<int>(first)
       << "</text><text x=\"" << width - 80 << "\" y=\"" << height - 6 << "\" font-size=\"11\">frame "
       << static_cast<int>(last) << "</text>";
@@ -67,13 +61,13 @@ std::string QualityPlot(const HandheldResult& result) {
       svg << "<line class=\"lost\" x1=\"" << x(f.index) << "\" y1=\"" << top << "\" x2=\"" << x(f.index) << "\" y2=\""
           << height - bottom << "\" stroke=\"#e57373\" stroke-width=\"2\"/>";
   svg << "<polyline fill=\"none\" stroke=\"#1565c0\" stroke-width=\"1.5\" points=\"";
-  for (const TrackedFrame& f : result.frames) svg << Fixed(x(f.index)) << "," << Fixed(y(f.quality)) << " ";
+  for (const TrackedFrame& f : result.frames) svg << Fixed(x(f.index), 1) << "," << Fixed(y(f.quality), 1) << " ";
   svg << "\"/>";
   for (std::size_t k = 0; k < result.inspected_frames.size(); ++k) {
     const int index = result.inspected_frames[k];
     for (const TrackedFrame& f : result.frames)
       if (f.index == index)
-        svg << "<circle class=\"inspected\" cx=\"" << Fixed(x(f.index)) << "\" cy=\"" << Fixed(y(f.quality))
+        svg << "<circle class=\"inspected\" cx=\"" << Fixed(x(f.index), 1) << "\" cy=\"" << Fixed(y(f.quality), 1)
             << "\" r=\"3\" fill=\"#2e8b3d\"/>";
   }
   svg << "</svg>";
@@ -142,7 +136,7 @@ std::string HandheldReportHtml(const HandheldReportInput& input) {
   std::string title = "Hand-held inspection of " + input.sequence;
   if (!input.timestamp.empty()) title += " (" + input.timestamp + ")";
   std::string html = "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" +
-                     EscapeHtml(title) + "</title>\n<style>" + AssemblyReportStyle() + kStyle + "</style>\n</head>\n<body>\n";
+                     EscapeHtml(title) + "</title>\n<style>" + AssemblyReportStyle() + kHandheldStyle + "</style>\n</head>\n<body>\n";
   html += "<h1>" + EscapeHtml(title) + "</h1>\n";
   html += "<p class=\"summary\">" + std::to_string(r.frames.size()) + " frames, " + std::to_string(lost) +
           " lost, " + std::to_string(r.inspected_frames.size()) + " inspected; " + std::to_string(ok) + " ok, " +

@@ -141,12 +141,6 @@ Json RunJson(const LensRun& run) {
   return json;
 }
 
-std::string Fixed(double value, int digits) {
-  std::ostringstream s;
-  s << std::fixed << std::setprecision(digits) << value;
-  return s.str();
-}
-
 // A top view (x right, y up) of the elements coloured by zone, each outlined in the
 // colour of the view that owns it, with the views' aims numbered.
 std::string PlanSvg(const LensSetup& setup) {

@@ -32,12 +32,6 @@ std::string Css(const cv::Scalar& bgr) {
   return text;
 }
 
-std::string Fixed(double value, int digits) {
-  char text[64];
-  std::snprintf(text, sizeof text, "%.*f", digits, value);
-  return text;
-}
-
 // Image coordinates of a point of the detection's (table) frame, or false.
 struct Projection {
   std::optional<Camera> camera;

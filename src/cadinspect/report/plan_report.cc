@@ -102,7 +102,7 @@ std::string Swatch(const cv::Scalar& bgr) {
   return buffer;
 }
 
-constexpr const char* kStyle = R"(
+constexpr const char* kPlanStyle = R"(
 body { font-family: sans-serif; margin: 1.5em; color: #222; }
 h1 { font-size: 1.4em; margin-bottom: 0.2em; }
 h2 { font-size: 1.15em; margin-top: 1.6em; }
@@ -449,7 +449,7 @@ std::string PlanReportHtml(const PlanResult& plan, const Assembly& assembly, con
 
   std::string html;
   html += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n<title>" + EscapeHtml(title) +
-          "</title>\n<style>" + kStyle + "</style>\n</head>\n<body>\n";
+          "</title>\n<style>" + kPlanStyle + "</style>\n</head>\n<body>\n";
   html += "<h1>" + EscapeHtml(title) + "</h1>\n";
   html += "<p class=\"summary\">" + std::to_string(plan.elements.size()) + " inspected elements, " +
           std::to_string(inspectable) + " inspectable from some view; " + std::to_string(plan.candidate_count()) +

@@ -17,14 +17,6 @@ Json ScoreJson(const PoreScore& s) {
   return {{"tp", s.tp}, {"fp", s.fp}, {"fn", s.fn}, {"precision", s.precision}, {"recall", s.recall}};
 }
 
-std::string Fixed(double v, int digits = 4) {
-  std::ostringstream o;
-  o.setf(std::ios::fixed);
-  o.precision(digits);
-  o << v;
-  return o.str();
-}
-
 }  // namespace
 
 Json PoreResultToJson(const RoboCamResult& r, const MeshScreenModel& nominal, const std::optional<std::set<int>>& truth) {
@@ -147,7 +139,7 @@ void WritePoreReport(const std::filesystem::path& html, const RoboCamResult& r, 
   for (const PoreDecision& p : r.pores) clogged += p.inspected && p.clogged;
   page << "<p class=\"summary\">Loop <b>" << ToString(r.loop) << "</b>: " << r.pores.size() << " pores on "
        << nominal.assembly.parts.size() << " screen(s), " << r.iterations << " poses, " << r.captures
-       << " images; coverage " << Fixed(r.coverage) << " of the screens' surface, " << Fixed(r.pore_coverage)
+       << " images; coverage " << Fixed(r.coverage, 4) << " of the screens' surface, " << Fixed(r.pore_coverage, 4)
        << " of the pores; " << clogged << " pores called clogged.</p>";
   if (truth) {
     page << "<h2>Precision and recall</h2><table><tr><th>joining</th><th>TP</th><th>FP</th><th>FN</th><th>precision</th>"
@@ -158,7 +150,7 @@ void WritePoreReport(const std::filesystem::path& html, const RoboCamResult& r, 
         {"Union (repeats kept)", ScoreAggregation(r.union_all, *truth)}};
     for (const auto& [name, s] : rows)
       page << "<tr><td style=\"text-align:left\">" << name << "</td><td>" << s.tp << "</td><td>" << s.fp << "</td><td>"
-           << s.fn << "</td><td>" << Fixed(s.precision) << "</td><td>" << Fixed(s.recall) << "</td></tr>";
+           << s.fn << "</td><td>" << Fixed(s.precision, 4) << "</td><td>" << Fixed(s.recall, 4) << "</td></tr>";
     page << "</table><p>" << truth->size() << " pores were clogged in the simulated print.</p>";
     // The precision-recall sweep over the capture's threshold (the paper's figure 17).
     if (!r.sweep_thresholds.empty() && r.sweep_by_id.size() == r.sweep_thresholds.size()) {
@@ -179,8 +171,8 @@ void WritePoreReport(const std::filesystem::path& html, const RoboCamResult& r, 
       for (std::size_t k = 0; k < r.sweep_thresholds.size(); ++k) {
         const PoreScore sk = ScoreAggregation(r.sweep_by_id[k], *truth);
         cv::circle(plot, at(sk.recall, sk.precision), 4, cv::Scalar(200, 90, 20), cv::FILLED, cv::LINE_AA);
-        page << "<tr><td>" << Fixed(r.sweep_thresholds[k], 2) << "</td><td>" << Fixed(sk.precision) << "</td><td>"
-             << Fixed(sk.recall) << "</td></tr>";
+        page << "<tr><td>" << Fixed(r.sweep_thresholds[k], 2) << "</td><td>" << Fixed(sk.precision, 4) << "</td><td>"
+             << Fixed(sk.recall, 4) << "</td></tr>";
       }
       page << "</table><img alt=\"precision-recall\" width=\"" << w << "\" height=\"" << h << "\" src=\""
            << PngDataUri(plot) << "\">";

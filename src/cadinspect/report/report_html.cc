@@ -159,6 +159,12 @@ void ReportOptions::Check() const {
 
 const char* AssemblyReportStyle() { return kStyle; }
 
+std::string Fixed(double value, int digits) {
+  char text[400];
+  std::snprintf(text, sizeof text, "%.*f", digits, value);
+  return text;
+}
+
 std::string EscapeHtml(std::string_view text) {
   std::string out;
   out.reserve(text.size());

@@ -50,6 +50,7 @@ const char* AssemblyReportStyle();
 
 // Helpers, public for tests.
 std::string EscapeHtml(std::string_view text);  // & < > " ' as entities
+std::string Fixed(double value, int digits);       // `digits` after the point, as printf's "%.*f" writes it
 std::string Base64Encode(std::string_view bytes);  // RFC 4648, with '=' padding
 std::string PngDataUri(const cv::Mat& image);      // "data:image/png;base64,..."; RuntimeError if it cannot encode
 

@@ -124,12 +124,7 @@ Json RunJson(const TurntableRun& run) {
   return json;
 }
 
-std::string Fixed(double value, int digits) {
-  if (!std::isfinite(value)) return "-";
-  std::ostringstream out;
-  out << std::fixed << std::setprecision(digits) << value;
-  return out.str();
-}
+std::string FixedOrDash(double value, int digits) { return std::isfinite(value) ? Fixed(value, digits) : "-"; }
 
 // The first frame with the abnormal points (red), the other inspected points (faint
 // green) and the true defects' points (yellow rings).
@@ -191,7 +186,7 @@ std::string TransitionSvg(const TurntableRun& run, int surface) {
       }
       const double x = left + (width - left - 5) * k / std::max(1, frames - 1);
       const double y = (height - bottom) * (1.0 - v / 255.0);
-      svg << Fixed(x, 1) << "," << Fixed(y, 1) << " ";
+      svg << FixedOrDash(x, 1) << "," << FixedOrDash(y, 1) << " ";
       open = true;
     }
     svg << "\"/>";
@@ -247,7 +242,7 @@ std::string TurntableReportHtml(const std::vector<TurntableRun>& runs, const std
     const TurntableInspectionResult& r = run.result;
     page << "<tr class=\"sequence\"><td>" << EscapeHtml(run.sequence.name) << "</td><td>"
          << (r.ok ? "inspected" : EscapeHtml(r.message)) << "</td><td>" << r.defects.size() << "</td><td>" << r.abnormal
-         << "</td><td>" << r.inspected << "</td><td>" << r.uninspected << "</td><td>" << Fixed(r.seconds.total, 1)
+         << "</td><td>" << r.inspected << "</td><td>" << r.uninspected << "</td><td>" << FixedOrDash(r.seconds.total, 1)
          << "</td></tr>";
   }
   page << "</table>";
@@ -255,32 +250,32 @@ std::string TurntableReportHtml(const std::vector<TurntableRun>& runs, const std
     const TurntableInspectionResult& r = run.result;
     page << "<h2>" << EscapeHtml(run.sequence.name) << "</h2>";
     page << "<p>Calibration: " << r.calibration.detected << " of " << r.calibration.images
-         << " board images, f = " << Fixed(r.calibration.calibration.fx, 4) << " px/mm, RMS "
-         << Fixed(r.calibration.calibration.rms_px, 3) << " px, axis at (" << Fixed(r.calibration.centre_px.x(), 2)
-         << ", " << Fixed(r.calibration.centre_px.y(), 2) << ") px. Pose: x " << Fixed(r.pose.x_mm, 3) << " mm, y "
-         << Fixed(r.pose.y_mm, 3) << " mm, theta " << Fixed(r.pose.theta_deg, 3) << " deg (corner RMS "
-         << Fixed(r.pose.rms_px, 2) << " px, outline RMS " << Fixed(r.pose.outline_rms_px, 2) << " px).</p>";
+         << " board images, f = " << FixedOrDash(r.calibration.calibration.fx, 4) << " px/mm, RMS "
+         << FixedOrDash(r.calibration.calibration.rms_px, 3) << " px, axis at (" << FixedOrDash(r.calibration.centre_px.x(), 2)
+         << ", " << FixedOrDash(r.calibration.centre_px.y(), 2) << ") px. Pose: x " << FixedOrDash(r.pose.x_mm, 3) << " mm, y "
+         << FixedOrDash(r.pose.y_mm, 3) << " mm, theta " << FixedOrDash(r.pose.theta_deg, 3) << " deg (corner RMS "
+         << FixedOrDash(r.pose.rms_px, 2) << " px, outline RMS " << FixedOrDash(r.pose.outline_rms_px, 2) << " px).</p>";
     if (!r.ok) continue;
     if (run.evaluation) {
       const TurntableEvaluation& e = *run.evaluation;
-      page << "<p>Against the truth: magnification error " << Fixed(100 * e.magnification_error, 4)
-           << " %, axis " << Fixed(e.axis_error_deg, 4) << " deg, centre " << Fixed(e.centre_error_px, 3)
-           << " px; pose " << Fixed(e.pose_position_error_mm, 3) << " mm, " << Fixed(e.pose_angle_error_deg, 3)
+      page << "<p>Against the truth: magnification error " << FixedOrDash(100 * e.magnification_error, 4)
+           << " %, axis " << FixedOrDash(e.axis_error_deg, 4) << " deg, centre " << FixedOrDash(e.centre_error_px, 3)
+           << " px; pose " << FixedOrDash(e.pose_position_error_mm, 3) << " mm, " << FixedOrDash(e.pose_angle_error_deg, 3)
            << " deg. False defects: " << e.false_defects << " (single shot: " << e.baseline_false_defects
            << ").</p><table><tr><th>defect</th><th>kind</th><th>area mm&sup2;</th><th>points</th><th>recall</th>"
               "<th>single-shot recall</th><th>its frame</th></tr>";
       for (const TurntableDefectScore& d : e.defects) {
         page << "<tr class=\"defect\"><td>" << EscapeHtml(d.name) << "</td><td>" << d.kind << "</td><td>"
-             << Fixed(d.area_mm2, 2) << "</td><td>" << d.truth_points << "</td><td>" << Fixed(d.recall, 3)
-             << "</td><td>" << Fixed(d.baseline_recall, 3) << "</td><td>" << d.baseline_frame << "</td></tr>";
+             << FixedOrDash(d.area_mm2, 2) << "</td><td>" << d.truth_points << "</td><td>" << FixedOrDash(d.recall, 3)
+             << "</td><td>" << FixedOrDash(d.baseline_recall, 3) << "</td><td>" << d.baseline_frame << "</td></tr>";
       }
       page << "</table><h3>Precision and recall against lambda</h3><table><tr><th>lambda / default</th>";
       for (const TurntableDefectScore& d : e.defects) page << "<th>recall " << EscapeHtml(d.name) << "</th>";
       page << "<th>precision</th><th>false defects</th></tr>";
       for (const LambdaRow& row : e.lambda_table) {
-        page << "<tr><td>" << Fixed(row.factor, 2) << "</td>";
-        for (double v : row.recall) page << "<td>" << Fixed(v, 3) << "</td>";
-        page << "<td>" << Fixed(row.precision, 3) << "</td><td>" << row.false_defects << "</td></tr>";
+        page << "<tr><td>" << FixedOrDash(row.factor, 2) << "</td>";
+        for (double v : row.recall) page << "<td>" << FixedOrDash(v, 3) << "</td>";
+        page << "<td>" << FixedOrDash(row.precision, 3) << "</td><td>" << row.false_defects << "</td></tr>";
       }
       page << "</table>";
     }
@@ -291,9 +286,9 @@ std::string TurntableReportHtml(const std::vector<TurntableRun>& runs, const std
             "<th>length mm</th><th>peak distance / lambda</th></tr>";
     for (std::size_t i = 0; i < r.defects.size(); ++i) {
       const TurntableDefectFound& d = r.defects[i];
-      page << "<tr class=\"found\"><td>" << i << "</td><td>" << d.surface << "</td><td>(" << Fixed(d.centroid_in_part.x(), 2)
-           << ", " << Fixed(d.centroid_in_part.y(), 2) << ", " << Fixed(d.centroid_in_part.z(), 2) << ")</td><td>"
-           << Fixed(d.area_mm2, 2) << "</td><td>" << Fixed(d.length_mm, 2) << "</td><td>" << Fixed(d.peak_ratio, 2)
+      page << "<tr class=\"found\"><td>" << i << "</td><td>" << d.surface << "</td><td>(" << FixedOrDash(d.centroid_in_part.x(), 2)
+           << ", " << FixedOrDash(d.centroid_in_part.y(), 2) << ", " << FixedOrDash(d.centroid_in_part.z(), 2) << ")</td><td>"
+           << FixedOrDash(d.area_mm2, 2) << "</td><td>" << FixedOrDash(d.length_mm, 2) << "</td><td>" << FixedOrDash(d.peak_ratio, 2)
            << "</td></tr>";
     }
     page << "</table><h3>Transitions</h3><p>Grey level of surface points over the turn (the paper's figure 5): "

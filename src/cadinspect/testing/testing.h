@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <filesystem>
+#include <numbers>
 #include <functional>
 #include <stdexcept>
 #include <string>
@@ -13,6 +14,8 @@
 #include "cadinspect/util/error.h"
 
 namespace cadinspect::testing {
+
+inline constexpr double kDeg = std::numbers::pi / 180.0;  // one degree, in radians
 
 // The key of the InputError `call` throws, "" when it throws none; with `file`, also
 // expects the error to name that file.
@@ -60,6 +63,10 @@ inline std::filesystem::path SharedDir() {
   if (const char* env = std::getenv("CADINSPECT_SHARED_DIR")) return env;
   return CADINSPECT_SHARED_DIR;
 }
+
+// The repository's root folder (CADINSPECT_REPOSITORY_DIR at configure time), for the
+// files the repository itself ships (data/).
+inline std::filesystem::path RepositoryDir() { return CADINSPECT_REPOSITORY_DIR; }
 
 inline std::filesystem::path SharedData(const std::string& relative) {
   return SharedDir() / "data" / relative;

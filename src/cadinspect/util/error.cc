@@ -1,5 +1,6 @@
 #include "cadinspect/util/error.h"
 
+#include <sstream>
 #include <utility>
 
 namespace cadinspect {
@@ -19,5 +20,11 @@ InputError::InputError(std::string file, std::string key, std::string expected)
       file_(std::move(file)),
       key_(std::move(key)),
       expected_(std::move(expected)) {}
+
+std::string MessageNumber(double value) {
+  std::ostringstream out;
+  out << value;
+  return out.str();
+}
 
 }  // namespace cadinspect

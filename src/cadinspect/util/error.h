@@ -38,4 +38,8 @@ class RuntimeError : public std::runtime_error {
   explicit RuntimeError(const std::string& what) : std::runtime_error(what) {}
 };
 
+// A number as an ostream writes it by default (6 significant digits: 0.25, 1e+06), for
+// messages such as "expected <= 0.25, got 0.3".
+std::string MessageNumber(double value);
+
 }  // namespace cadinspect

@@ -10,11 +10,11 @@
 
 namespace cadinspect {
 
-std::vector<Viewpoint> ViewpointsFromPlan(const std::vector<PlanViewpoint>& plan, const Assembly& assembly,
+std::vector<GuideViewpoint> ViewpointsFromPlan(const std::vector<PlanViewpoint>& plan, const Assembly& assembly,
                                           const std::string& file) {
-  std::vector<Viewpoint> viewpoints;
+  std::vector<GuideViewpoint> viewpoints;
   for (std::size_t v = 0; v < plan.size(); ++v) {
-    Viewpoint viewpoint{plan[v].view.id, plan[v].view.cam_from_world, {}};
+    GuideViewpoint viewpoint{plan[v].view.id, plan[v].view.cam_from_world, {}};
     for (std::size_t s = 0; s < plan[v].serves.size(); ++s) {
       const std::string& name = plan[v].serves[s];
       const int part = assembly.FindPart(name);
@@ -28,9 +28,9 @@ std::vector<Viewpoint> ViewpointsFromPlan(const std::vector<PlanViewpoint>& plan
   return viewpoints;
 }
 
-std::vector<Viewpoint> CandidateViewpoints(const Assembly& assembly, const Raycaster& raycaster, const Camera& camera,
+std::vector<GuideViewpoint> CandidateViewpoints(const Assembly& assembly, const Raycaster& raycaster, const Camera& camera,
                                            const CandidateOptions& options) {
-  std::vector<Viewpoint> viewpoints;
+  std::vector<GuideViewpoint> viewpoints;
   for (int part : assembly.InspectedPartIndices()) {
     int n = 0;
     for (const Candidate& candidate : MakeCandidates(assembly, raycaster, part, camera, options)) {
@@ -62,7 +62,7 @@ Guidance MotionBetween(const Rigid3& from_cam_from_world, const Rigid3& to_cam_f
   return g;
 }
 
-Guide::Guide(std::vector<Viewpoint> viewpoints, const GuidanceOptions& options)
+Guide::Guide(std::vector<GuideViewpoint> viewpoints, const GuidanceOptions& options)
     : viewpoints_(std::move(viewpoints)), options_(options), visited_(viewpoints_.size(), 0) {
   options_.Check();
 }
@@ -77,7 +77,7 @@ void Guide::Visit(const Rigid3& cam_from_world) {
 std::vector<Guidance> Guide::Next(const Rigid3& cam_from_world, const std::vector<int>& needed) const {
   std::vector<Guidance> motions;
   motions.reserve(viewpoints_.size());
-  for (const Viewpoint& v : viewpoints_) motions.push_back(MotionBetween(cam_from_world, v.cam_from_world));
+  for (const GuideViewpoint& v : viewpoints_) motions.push_back(MotionBetween(cam_from_world, v.cam_from_world));
   std::vector<Guidance> next;
   for (int part : needed) {
     int best = -1;

@@ -23,7 +23,7 @@
 
 namespace cadinspect {
 
-struct Viewpoint {
+struct GuideViewpoint {
   std::string id;
   Rigid3 cam_from_world;
   std::vector<int> serves;  // part indices of the elements it inspects
@@ -31,11 +31,11 @@ struct Viewpoint {
 
 // The views of a plan (plan/plan_json.h). InputError naming `file` and the key when a
 // served element is not an inspected part of the assembly.
-std::vector<Viewpoint> ViewpointsFromPlan(const std::vector<PlanViewpoint>& plan, const Assembly& assembly,
+std::vector<GuideViewpoint> ViewpointsFromPlan(const std::vector<PlanViewpoint>& plan, const Assembly& assembly,
                                           const std::string& file);
 // Without a plan: every inspected element's accessible candidates (plan/candidates.h),
 // each serving its element; ids "<element>_c<n>".
-std::vector<Viewpoint> CandidateViewpoints(const Assembly& assembly, const Raycaster& raycaster, const Camera& camera,
+std::vector<GuideViewpoint> CandidateViewpoints(const Assembly& assembly, const Raycaster& raycaster, const Camera& camera,
                                            const CandidateOptions& options = {});
 
 struct GuidanceOptions {
@@ -61,17 +61,17 @@ Guidance MotionBetween(const Rigid3& from_cam_from_world, const Rigid3& to_cam_f
 
 class Guide {
  public:
-  Guide(std::vector<Viewpoint> viewpoints, const GuidanceOptions& options = {});
+  Guide(std::vector<GuideViewpoint> viewpoints, const GuidanceOptions& options = {});
   // Marks the viewpoints within reach of this camera pose as visited.
   void Visit(const Rigid3& cam_from_world);
   // For each part index in `needed`, in order: its next viewpoint. Parts no viewpoint
   // serves are left out.
   std::vector<Guidance> Next(const Rigid3& cam_from_world, const std::vector<int>& needed) const;
-  const std::vector<Viewpoint>& viewpoints() const { return viewpoints_; }
+  const std::vector<GuideViewpoint>& viewpoints() const { return viewpoints_; }
   bool visited(std::size_t viewpoint) const { return visited_[viewpoint] != 0; }
 
  private:
-  std::vector<Viewpoint> viewpoints_;
+  std::vector<GuideViewpoint> viewpoints_;
   GuidanceOptions options_;
   std::vector<std::uint8_t> visited_;
 };

@@ -51,7 +51,7 @@ TEST(GuidanceTest, MotionIsInTheCurrentCameraFrame) {
 }
 
 TEST(GuidanceTest, TheNearestUnvisitedViewpointOfEachElement) {
-  std::vector<Viewpoint> viewpoints = {{"near", CameraAt({50, 0, 0}, 0), {1}},
+  std::vector<GuideViewpoint> viewpoints = {{"near", CameraAt({50, 0, 0}, 0), {1}},
                                        {"far", CameraAt({400, 0, 0}, 0), {1, 2}},
                                        {"turned", CameraAt({40, 0, 0}, 60), {1}}};
   Guide guide(viewpoints);
@@ -84,7 +84,7 @@ TEST(GuidanceTest, PlanElementsMustBePartsOfTheAssembly) {
   view.view.id = "v00";
   view.view.cam_from_world = CameraAt({0, 0, -300}, 0);
   view.serves = {assembly.parts[static_cast<std::size_t>(inspected[1])].name};
-  const std::vector<Viewpoint> viewpoints = ViewpointsFromPlan({view}, assembly, "plan.json");
+  const std::vector<GuideViewpoint> viewpoints = ViewpointsFromPlan({view}, assembly, "plan.json");
   ASSERT_EQ(viewpoints.size(), 1u);
   EXPECT_EQ(viewpoints[0].serves, std::vector<int>{inspected[1]});
   view.serves = {"no_such_part"};
@@ -105,10 +105,10 @@ TEST(GuidanceTest, EveryInspectedElementGetsAccessibleCandidates) {
   const Assembly assembly = MakeSampleAssembly(sample);
   const Raycaster raycaster(assembly);
   const Camera camera = Camera::Pinhole(640, 480, 800, 800, 319.5, 239.5);
-  const std::vector<Viewpoint> viewpoints = CandidateViewpoints(assembly, raycaster, camera);
+  const std::vector<GuideViewpoint> viewpoints = CandidateViewpoints(assembly, raycaster, camera);
   for (int part : assembly.InspectedPartIndices()) {
     int serving = 0;
-    for (const Viewpoint& v : viewpoints) serving += v.serves == std::vector<int>{part};
+    for (const GuideViewpoint& v : viewpoints) serving += v.serves == std::vector<int>{part};
     EXPECT_GT(serving, 0) << assembly.parts[static_cast<std::size_t>(part)].name;
   }
 }

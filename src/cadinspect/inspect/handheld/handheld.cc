@@ -37,7 +37,7 @@ double Seconds(std::chrono::steady_clock::time_point since) {
 }  // namespace
 
 HandheldSession::HandheldSession(const Assembly& assembly, const Camera& camera, const Rigid3& first_cam_from_world,
-                                 const HandheldOptions& options, std::vector<Viewpoint> viewpoints)
+                                 const HandheldOptions& options, std::vector<GuideViewpoint> viewpoints)
     : assembly_(assembly),
       camera_(camera),
       options_((options.Check(), options)),

@@ -81,7 +81,7 @@ class HandheldSession {
  public:
   // `viewpoints` for guidance (none: no guidance).
   HandheldSession(const Assembly& assembly, const Camera& camera, const Rigid3& first_cam_from_world,
-                  const HandheldOptions& options, std::vector<Viewpoint> viewpoints = {});
+                  const HandheldOptions& options, std::vector<GuideViewpoint> viewpoints = {});
   ~HandheldSession();
   FrameUpdate Feed(const cv::Mat& grey, int index);
   // The final decisions over the inspected frames.

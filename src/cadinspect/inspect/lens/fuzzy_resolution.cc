@@ -16,12 +16,6 @@ namespace {
 
 constexpr const char* kRulesFormat = "cadinspect.lens_rules/1";
 
-std::string Number(double value) {
-  std::ostringstream out;
-  out << value;
-  return out.str();
-}
-
 std::string TermList(const FuzzyVariable& variable) {
   std::string list;
   for (const auto& term : variable.terms) list += (list.empty() ? "" : ", ") + term.name;
@@ -41,8 +35,8 @@ MembershipFunction ReadTerm(const JsonNode& node) {
     const JsonNode points = node["triangle"];
     const auto v = points.AsDoubles(3);
     if (!(v[0] <= v[1] && v[1] <= v[2]))
-      points.Fail("expected a <= b <= c, got [" + Number(v[0]) + ", " + Number(v[1]) + ", " +
-                  Number(v[2]) + "]");
+      points.Fail("expected a <= b <= c, got [" + MessageNumber(v[0]) + ", " + MessageNumber(v[1]) + ", " +
+                  MessageNumber(v[2]) + "]");
     if (!(v[0] < v[2])) points.Fail("expected a < c (an empty triangle)");
     term.a = v[0];
     term.b = term.c = v[1];
@@ -51,8 +45,8 @@ MembershipFunction ReadTerm(const JsonNode& node) {
     const JsonNode points = node["trapezoid"];
     const auto v = points.AsDoubles(4);
     if (!(v[0] <= v[1] && v[1] <= v[2] && v[2] <= v[3]))
-      points.Fail("expected a <= b <= c <= d, got [" + Number(v[0]) + ", " + Number(v[1]) +
-                  ", " + Number(v[2]) + ", " + Number(v[3]) + "]");
+      points.Fail("expected a <= b <= c <= d, got [" + MessageNumber(v[0]) + ", " + MessageNumber(v[1]) +
+                  ", " + MessageNumber(v[2]) + ", " + MessageNumber(v[3]) + "]");
     if (!(v[0] < v[3])) points.Fail("expected a < d (an empty trapezoid)");
     term.a = v[0];
     term.b = v[1];
@@ -70,8 +64,8 @@ FuzzyVariable ReadVariable(const JsonNode& root, const std::string& name) {
   const JsonNode universe = node["universe"];
   const auto range = universe.AsDoubles(2);
   if (!(range[0] < range[1]))
-    universe.Fail("expected [lo, hi] with lo < hi, got [" + Number(range[0]) + ", " +
-                  Number(range[1]) + "]");
+    universe.Fail("expected [lo, hi] with lo < hi, got [" + MessageNumber(range[0]) + ", " +
+                  MessageNumber(range[1]) + "]");
   variable.lo = range[0];
   variable.hi = range[1];
   const JsonNode terms = node["terms"];
@@ -83,7 +77,7 @@ FuzzyVariable ReadVariable(const JsonNode& root, const std::string& name) {
       term_node["name"].Fail("duplicate term \"" + term.name + "\"");
     if (!(std::max(term.a, variable.lo) < std::min(term.d, variable.hi)))
       term_node.Fail("the term \"" + term.name + "\" does not overlap the universe [" +
-                     Number(variable.lo) + ", " + Number(variable.hi) + "]");
+                     MessageNumber(variable.lo) + ", " + MessageNumber(variable.hi) + "]");
     variable.terms.push_back(std::move(term));
   }
   return variable;
@@ -166,7 +160,7 @@ FuzzyResolutionResult EvaluateFuzzyResolution(
   for (int z = 0; z < kLensZoneCount; ++z) {
     if (!(zone_degrees[z] >= 0.0 && zone_degrees[z] <= 1.0))
       throw InputError("<fuzzy resolution>", "zone",
-                       "expected memberships in [0, 1], got " + Number(zone_degrees[z]) +
+                       "expected memberships in [0, 1], got " + MessageNumber(zone_degrees[z]) +
                            " for " + ToString(static_cast<LensZone>(z)));
   }
   if (std::isnan(smallest_defect_mm))
@@ -177,10 +171,10 @@ FuzzyResolutionResult EvaluateFuzzyResolution(
   result.defect_mm = std::clamp(smallest_defect_mm, system.defect.lo, system.defect.hi);
   if (result.defect_mm != smallest_defect_mm) {
     result.clamped = true;
-    result.note = system.defect.name + " " + Number(smallest_defect_mm) +
-                  " lies outside the universe [" + Number(system.defect.lo) + ", " +
-                  Number(system.defect.hi) + "] of " + system.source + ": clamped to " +
-                  Number(result.defect_mm);
+    result.note = system.defect.name + " " + MessageNumber(smallest_defect_mm) +
+                  " lies outside the universe [" + MessageNumber(system.defect.lo) + ", " +
+                  MessageNumber(system.defect.hi) + "] of " + system.source + ": clamped to " +
+                  MessageNumber(result.defect_mm);
   }
 
   // Firing strengths; the strongest clip per output term is all max aggregation needs.
@@ -215,7 +209,7 @@ FuzzyResolutionResult EvaluateFuzzyResolution(
     if (!result.note.empty()) result.note += "; ";
     result.note += result.fired.empty()
                        ? "no rule fires for this zone and " + system.defect.name + " " +
-                             Number(result.defect_mm)
+                             MessageNumber(result.defect_mm)
                        : "the fired output terms have no area on the grid";
     return result;
   }

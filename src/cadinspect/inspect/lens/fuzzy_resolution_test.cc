@@ -13,13 +13,8 @@
 namespace cadinspect {
 namespace {
 
-// The repository root, from this file's path (src/cadinspect/inspect/lens/<file>).
-std::filesystem::path RepositoryRoot() {
-  return std::filesystem::path(__FILE__).parent_path().parent_path().parent_path().parent_path().parent_path();
-}
-
 FuzzyResolutionSystem Shipped() {
-  return ReadFuzzyRules(RepositoryRoot() / "data" / "lens" / "resolution_rules.json");
+  return ReadFuzzyRules(testing::RepositoryDir() / "data" / "lens" / "resolution_rules.json");
 }
 
 constexpr LensZone kZones[] = {LensZone::kRed, LensZone::kYellow, LensZone::kGreen};

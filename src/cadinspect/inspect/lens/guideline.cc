@@ -15,16 +15,10 @@ namespace {
 constexpr const char* kGuidelineFormat = "cadinspect.lens_guideline/1";
 constexpr LensZone kZones[kLensZoneCount] = {LensZone::kRed, LensZone::kYellow, LensZone::kGreen};
 
-std::string Number(double value) {
-  std::ostringstream out;
-  out << value;
-  return out.str();
-}
-
 double ReadLimit(const JsonNode& zone, const std::string& key) {
   const JsonNode node = zone[key];
   const double value = node.AsFiniteDouble();
-  if (value < 0) node.Fail("expected a number >= 0, got " + Number(value));
+  if (value < 0) node.Fail("expected a number >= 0, got " + MessageNumber(value));
   return value;
 }
 
@@ -78,7 +72,7 @@ void CheckLensGuideline(const LensGuideline& guideline, const std::string& file)
       const double value = field.get(guideline[zone]);
       const std::string key = "zones." + ToString(zone) + "." + field.key;
       if (!std::isfinite(value) || value < 0)
-        throw InputError(file, key, "expected a number >= 0, got " + Number(value));
+        throw InputError(file, key, "expected a number >= 0, got " + MessageNumber(value));
     }
     // Stricter zones come first: a limit may only stay or grow towards green.
     for (int stricter = 0; stricter < kLensZoneCount; ++stricter) {
@@ -89,7 +83,7 @@ void CheckLensGuideline(const LensGuideline& guideline, const std::string& file)
           throw InputError(file, "zones." + ToString(kZones[stricter]) + "." + field.key,
                            "the " + ToString(kZones[stricter]) + " zone is stricter than the " +
                                ToString(kZones[looser]) + " zone but accepts more: " +
-                               Number(a) + field.unit + " > " + Number(b) + field.unit +
+                               MessageNumber(a) + field.unit + " > " + MessageNumber(b) + field.unit +
                                " (zones." + ToString(kZones[looser]) + "." + field.key + ")");
       }
     }

@@ -14,11 +14,6 @@
 namespace cadinspect {
 namespace {
 
-// The repository root, from this file's path (src/cadinspect/inspect/lens/<file>).
-std::filesystem::path RepositoryRoot() {
-  return std::filesystem::path(__FILE__).parent_path().parent_path().parent_path().parent_path().parent_path();
-}
-
 Json DefaultJson(const std::filesystem::path& folder) {
   const auto path = folder / "default.json";
   WriteLensGuideline(path, DefaultLensGuideline());
@@ -81,7 +76,7 @@ TEST(LensGuidelineTest, WriteReadRoundTrip) {
 }
 
 TEST(LensGuidelineTest, ShippedFileIsTheDefault) {
-  const auto path = RepositoryRoot() / "data" / "lens" / "guideline.json";
+  const auto path = testing::RepositoryDir() / "data" / "lens" / "guideline.json";
   ASSERT_TRUE(std::filesystem::exists(path)) << path;
   EXPECT_EQ(ReadLensGuideline(path), DefaultLensGuideline());
 }

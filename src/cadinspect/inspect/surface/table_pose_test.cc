@@ -25,12 +25,11 @@
 namespace cadinspect {
 namespace {
 
-constexpr double kPi = std::numbers::pi;
 
 Camera TestCamera() { return Camera::Telecentric(800, 600, 16.0, 16.0, 399.5, 299.5); }
 
 Rigid3 TestCamFromTable() {
-  const double tilt = 35.0 * kPi / 180.0;
+  const double tilt = 35.0 * std::numbers::pi / 180.0;
   return Rigid3::LookAt(Eigen::Vector3d(0, -100 * std::sin(tilt), 100 * std::cos(tilt)),
                         Eigen::Vector3d(0, 0, 5), Eigen::Vector3d(0, 0, 1));
 }
@@ -101,7 +100,7 @@ TEST(TablePoseTest, ExactStartRecoversPose) {
   EXPECT_LT(result.rms_px, 2.0);
   const Rigid3 truth = TableFromPart(x, y, theta, Rigid3::Identity());
   EXPECT_LT(result.table_from_part.TranslationDistanceTo(truth), 0.15);
-  EXPECT_LT(result.table_from_part.RotationAngleTo(truth), 0.1 * kPi / 180);
+  EXPECT_LT(result.table_from_part.RotationAngleTo(truth), 0.1 * std::numbers::pi / 180);
   std::printf(
       "exact start: error x %.4f y %.4f mm theta %.4f deg; corners %d matched %d rms "
       "%.3f px; outline %d points rms %.3f px; iterations %d + %d\n",

@@ -16,7 +16,7 @@
 namespace cadinspect {
 namespace {
 
-constexpr double kDegToRad = std::numbers::pi / 180.0;
+constexpr double kTurntableDegToRad = std::numbers::pi / 180.0;
 
 double SquaredDistance(const std::vector<Eigen::Vector2d>& a, const std::vector<Eigen::Vector2d>& b) {
   double sum = 0;
@@ -223,7 +223,7 @@ TurntableCalibrationResult CalibrateTurntableFromCorners(const std::vector<std::
   const Eigen::Vector3d centre_on_board = TableCentreOnPlane(result.camera, cam_from_board, result.centre_px);
   const double first_angle = angles_deg[detected.front()];
   result.cam_from_table = cam_from_board * Rigid3::Translation(centre_on_board) *
-                          Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), -first_angle * kDegToRad);
+                          Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), -first_angle * kTurntableDegToRad);
   // Every detected corner against where the calibration puts it at its table angle:
   // the first view's board turned about the axis by the angle since.
   const Rigid3 table_from_first_board = result.cam_from_table.Inverse() * result.calibration.cam_from_board.front();
@@ -232,7 +232,7 @@ TurntableCalibrationResult CalibrateTurntableFromCorners(const std::vector<std::
   for (int k : detected) {
     const Rigid3 cam_from_board_k =
         result.cam_from_table *
-        Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), (angles_deg[k] - first_angle) * kDegToRad) *
+        Rigid3::AxisAngle(Eigen::Vector3d::UnitZ(), (angles_deg[k] - first_angle) * kTurntableDegToRad) *
         table_from_first_board;
     for (std::size_t c = 0; c < board_points.size(); ++c) {
       Eigen::Vector2d pixel;
