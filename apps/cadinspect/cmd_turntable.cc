@@ -3,6 +3,7 @@
 // sequences, each calibrated, located, tracked and judged; result.json and report.html.
 #include <filesystem>
 #include <iomanip>
+#include <cmath>
 #include <iostream>
 #include <sstream>
 
@@ -19,8 +20,9 @@ Action RegisterTurntable(CLI::App& app) {
   struct Options {
     std::vector<std::string> parts, sequences;
     std::string out;
-    bool simulate = false, overwrite = false;
-    double alpha = 1.0, calibration_step = 10.0, noise = 1.5;
+    bool simulate = false, overwrite = false, write_transitions = false;
+    double alpha = 1.0, calibration_step = 10.0, noise = 1.5, blur = 0;
+    int pixel_samples = 1;
     std::uint64_t seed = 1;
     TurntableInspectionOptions inspection;
   };
@@ -34,6 +36,14 @@ Action RegisterTurntable(CLI::App& app) {
   app.add_option("--calibration-step", o->calibration_step, "with --simulate: table step between board images, degrees")
       ->capture_default_str();
   app.add_option("--noise", o->noise, "with --simulate: sensor noise, grey levels")->capture_default_str();
+  app.add_option("--pixel-samples", o->pixel_samples,
+                 "with --simulate: n x n light samples averaged per pixel (1: the pixel centre), so faces mix at edges")
+      ->capture_default_str();
+  app.add_option("--blur", o->blur, "with --simulate: optical blur, Gaussian sigma in pixels")->capture_default_str();
+  app.add_option("--border-px", o->inspection.tracking.border_px,
+                 "a grid point's cell takes only pixels this far inside its own surface in the rendered part (0: the "
+                 "paper's whole cell)")
+      ->capture_default_str();
   app.add_option("--seed", o->seed, "with --simulate: placement, colour pattern and noise")->capture_default_str();
   app.add_option("--lambda", o->inspection.discrimination.lambda,
                  "a fixed threshold on the distance to the centroid (eq. 5 units); 0: set from each surface's spread")
@@ -47,6 +57,9 @@ Action RegisterTurntable(CLI::App& app) {
   app.add_option("--min-defect-points", o->inspection.min_defect_points, "smaller clusters of abnormal points are no defect")
       ->capture_default_str();
   app.add_option("--out", o->out, "output folder for result.json and report.html")->required();
+  app.add_flag("--write-transitions", o->write_transitions,
+               "also write OUT/<sequence>_transitions.csv: per grid point its surface, lattice place, position, "
+               "status, distance, lambda and grey value in every frame (empty: not seen)");
   app.add_flag("--overwrite", o->overwrite, "replace the files of an existing output folder");
   return [o]() {
     if (o->simulate == !o->sequences.empty()) {
@@ -58,6 +71,8 @@ Action RegisterTurntable(CLI::App& app) {
     TurntableSimulationOptions simulation;
     simulation.station.angle_step_deg = o->alpha;
     simulation.station.noise_sigma = o->noise;
+    simulation.station.pixel_samples = o->pixel_samples;
+    simulation.station.blur_sigma_px = o->blur;
     simulation.calibration_step_deg = o->calibration_step;
     simulation.seed = o->seed;
     simulation.Check();
@@ -108,6 +123,28 @@ Action RegisterTurntable(CLI::App& app) {
                     << e.axis_error_deg << " deg, centre " << e.centre_error_px << " px; pose "
                     << e.pose_position_error_mm << " mm, " << e.pose_angle_error_deg << " deg\n";
         }
+      }
+      if (o->write_transitions && run.result.ok) {
+        const TurntableInspectionResult& res = run.result;
+        std::ostringstream csv;
+        csv << "point,surface,i,j,x_mm,y_mm,z_mm,status,distance,lambda";
+        for (int f = 0; f < res.transitions.cols; ++f) csv << ",f" << f;
+        csv << "\n";
+        for (std::size_t p = 0; p < res.grid.points.size(); ++p) {
+          const GridPoint& g = res.grid.points[p];
+          const PointStatus st = res.status[p];
+          csv << p << ',' << g.surface << ',' << g.i << ',' << g.j << ',' << g.point_in_part.x() << ','
+              << g.point_in_part.y() << ',' << g.point_in_part.z() << ','
+              << (st == PointStatus::kAbnormal ? "abnormal" : st == PointStatus::kNormal ? "normal" : "uninspected") << ','
+              << res.distance[p] << ',' << res.lambda[p];
+          for (int f = 0; f < res.transitions.cols; ++f) {
+            const float v = res.transitions.at<float>(static_cast<int>(p), f);
+            csv << ',';
+            if (std::isfinite(v)) csv << v;
+          }
+          csv << "\n";
+        }
+        WriteFileAtomically(out / (run.sequence.name + "_transitions.csv"), csv.str());
       }
       runs.push_back(std::move(run));
     }

@@ -10,6 +10,8 @@
 #include <numbers>
 #include <vector>
 
+#include <opencv2/imgproc.hpp>
+
 #include "cadinspect/geometry/primitives.h"
 #include "cadinspect/render/renderer.h"
 #include "cadinspect/sim/random.h"
@@ -155,6 +157,8 @@ void TurntableStationOptions::Check() const {
   if (!(noise_sigma >= 0 && std::isfinite(noise_sigma))) {
     throw InputError("<options>", "noise_sigma", "expected a finite number >= 0");
   }
+  if (pixel_samples < 1 || pixel_samples > 8) throw InputError("<options>", "pixel_samples", "expected 1..8");
+  if (!(blur_sigma_px >= 0 && blur_sigma_px <= 10)) throw InputError("<options>", "blur_sigma_px", "expected 0..10 px");
   lighting.Check();
 }
 
@@ -239,10 +243,17 @@ std::uint8_t ToGrey(double value, double noise_sigma, Random* random) {
 cv::Mat TurntableStation::Image(int frame) const {
   const Rigid3 cam_from_part = cam_from_table_ * TableRotation(AngleDeg(frame)) * table_from_part_;
   const Rigid3 part_from_cam = cam_from_part.Inverse();
+  // The light at n x n samples per pixel: a camera n times finer over the same view
+  // (pixel centres at (u + 0.5) n - 0.5), averaged back over each pixel's area.
+  const int n = options_.pixel_samples;
+  const Camera fine = n == 1 ? camera_
+                             : Camera::Telecentric(camera_.width() * n, camera_.height() * n, camera_.fx() * n,
+                                                   camera_.fy() * n, (camera_.cx() + 0.5) * n - 0.5,
+                                                   (camera_.cy() + 0.5) * n - 0.5);
   RenderOptions render;
   render.triangle_id = false;
   render.shaded = false;
-  const RenderBuffers buffers = Render(*raycaster_, camera_, cam_from_part, render);
+  const RenderBuffers buffers = Render(*raycaster_, fine, cam_from_part, render);
   // Lights are fixed in the table frame; the eye looks along +z (telecentric).
   const Shader shader(options_.lighting, cam_from_table_);
   const Eigen::Vector3f to_eye(0, 0, -1);
@@ -251,19 +262,19 @@ cv::Mat TurntableStation::Image(int frame) const {
   Shader::SurfaceMaterial table_material{static_cast<float>(options_.table_albedo), 0.0f, 1.0f};
   const double table_grey = shader.Shade(table_material, table_normal, to_eye, nullptr);
   const Eigen::Matrix3d part_from_cam_rotation = part_from_cam.rotation();
-  cv::Mat image(options_.height, options_.width, CV_8U);
-  tbb::parallel_for(0, options_.height, [&](int v) {
-    Random random = Random::Stream(options_.seed, static_cast<std::uint64_t>(frame) * 100003u + v);
-    for (int u = 0; u < options_.width; ++u) {
+  cv::Mat light(fine.height(), fine.width(), CV_64F);
+  tbb::parallel_for(0, fine.height(), [&](int v) {
+    double* out = light.ptr<double>(v);
+    for (int u = 0; u < fine.width(); ++u) {
       double value = table_grey;
       if (buffers.part_id.at<int>(v, u) >= 0) {
-        const Ray3 ray = camera_.Unproject(Eigen::Vector2d(u, v));
+        const Ray3 ray = fine.Unproject(Eigen::Vector2d(u, v));
         const double depth = buffers.depth.at<float>(v, u);
         const Eigen::Vector3d point_in_cam =
             ray.origin + ray.direction * ((depth - ray.origin.z()) / ray.direction.z());
         const Eigen::Vector3d point_in_part = part_from_cam * point_in_cam;
-        const cv::Vec3f& n = buffers.normal.at<cv::Vec3f>(v, u);
-        Eigen::Vector3d normal_in_part = part_from_cam_rotation * Eigen::Vector3d(n[0], n[1], n[2]);
+        const cv::Vec3f& nv = buffers.normal.at<cv::Vec3f>(v, u);
+        Eigen::Vector3d normal_in_part = part_from_cam_rotation * Eigen::Vector3d(nv[0], nv[1], nv[2]);
         for (const TurntableDefect& defect : defects_) {
           if (defect.PerturbNormal(point_in_part, &normal_in_part)) break;
         }
@@ -273,8 +284,18 @@ cv::Mat TurntableStation::Image(int frame) const {
             (cam_from_part.rotation() * normal_in_part).normalized().cast<float>();
         value = shader.Shade(material, normal_in_cam, to_eye, nullptr);
       }
-      image.at<std::uint8_t>(v, u) = ToGrey(value, options_.noise_sigma, &random);
+      out[u] = value;
     }
+  });
+  if (n > 1) cv::resize(light, light, cv::Size(camera_.width(), camera_.height()), 0, 0, cv::INTER_AREA);
+  if (options_.blur_sigma_px > 0)
+    cv::GaussianBlur(light, light, cv::Size(0, 0), options_.blur_sigma_px, options_.blur_sigma_px, cv::BORDER_REPLICATE);
+  cv::Mat image(options_.height, options_.width, CV_8U);
+  tbb::parallel_for(0, options_.height, [&](int v) {
+    Random random = Random::Stream(options_.seed, static_cast<std::uint64_t>(frame) * 100003u + v);
+    const double* in = light.ptr<double>(v);
+    for (int u = 0; u < options_.width; ++u)
+      image.at<std::uint8_t>(v, u) = ToGrey(in[u], options_.noise_sigma, &random);
   });
   return image;
 }

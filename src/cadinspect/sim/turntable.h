@@ -85,6 +85,11 @@ struct TurntableStationOptions {
   double table_albedo = 0.04;      // matte black table
   ShadingOptions lighting = DefaultLighting();
   double noise_sigma = 1.5;        // sensor noise, grey levels (8-bit)
+  // Each pixel integrates its area: the light of n x n sub-pixel samples averaged (1:
+  // the pixel centre only), so that neighbouring faces, the table and the background
+  // mix in the pixels along an edge as a real sensor mixes them (issue 21).
+  int pixel_samples = 1;
+  double blur_sigma_px = 0;        // optical blur: a Gaussian of this sigma before the noise
   std::uint64_t seed = 1;          // noise and colour pattern
 
   // A coaxial (ring) light, one light from straight above and one from 15 degrees off the

@@ -1,6 +1,14 @@
 // The simulated turntable: the sample part, the defects' geometry, the rendered frames
 // and the calibration board's images.
 #include <gtest/gtest.h>
+
+#include <utility>
+
+#include <vector>
+
+#include <string>
+
+#include <functional>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
@@ -156,7 +164,55 @@ TEST(TurntableStationTest, BoardCornersWhereProjected) {
   }
 }
 
+// Pixel integration and optical blur (issue 21): the same light, averaged over each
+// pixel's area or blurred, keeps the faces' greys away from their edges and mixes them at
+// the edges, where the pixel-centre image only steps from one face to the next.
+TEST(TurntableStationTest, PixelAreaAndBlurMixTheFacesAtEdgesOnly) {
+  auto part = std::make_shared<const Mesh>(MakeTurntablePart());
+  TurntableStationOptions centres = Quiet(), areas = Quiet(), blurred = Quiet();
+  areas.pixel_samples = 4;
+  blurred.blur_sigma_px = 1.0;
+  const cv::Mat a = TurntableStation(part, Rigid3::Identity(), {}, centres).Image(3);
+  const cv::Mat b = TurntableStation(part, Rigid3::Identity(), {}, areas).Image(3);
+  const cv::Mat c = TurntableStation(part, Rigid3::Identity(), {}, blurred).Image(3);
+  // Where the pixel-centre image is flat (its 5 x 5 neighbourhood one grey), the others agree.
+  cv::Mat low, high;
+  cv::erode(a, low, cv::Mat::ones(5, 5, CV_8U));
+  cv::dilate(a, high, cv::Mat::ones(5, 5, CV_8U));
+  const cv::Mat flat = (high - low) <= 1;
+  ASSERT_GT(cv::countNonZero(flat), 100000);
+  cv::Mat diff_b, diff_c;
+  cv::absdiff(a, b, diff_b);
+  cv::absdiff(a, c, diff_c);
+  double max_b = 0, max_c = 0;
+  cv::minMaxLoc(diff_b, nullptr, &max_b, nullptr, nullptr, flat);
+  cv::minMaxLoc(diff_c, nullptr, &max_c, nullptr, nullptr, flat);
+  EXPECT_LE(max_b, 3);
+  EXPECT_LE(max_c, 3);
+  // At the edges (a step of 30 greys or more between neighbours) they differ: mixed greys.
+  const cv::Mat edges = (high - low) >= 30;
+  ASSERT_GT(cv::countNonZero(edges), 500);
+  EXPECT_GT(cv::countNonZero((diff_b > 10) & edges), 0.1 * cv::countNonZero(edges));
+  EXPECT_GT(cv::countNonZero((diff_c > 10) & edges), 0.1 * cv::countNonZero(edges));
+  // One sample per pixel and no blur is the image it always was.
+  TurntableStationOptions same = Quiet();
+  same.pixel_samples = 1;
+  EXPECT_EQ(cv::norm(a, TurntableStation(part, Rigid3::Identity(), {}, same).Image(3), cv::NORM_INF), 0.0);
+}
+
 TEST(TurntableStationTest, BadOptionsNameTheField) {
+  for (auto [field, bad] : std::vector<std::pair<std::string, std::function<void(TurntableStationOptions*)>>>{
+           {"pixel_samples", [](TurntableStationOptions* o) { o->pixel_samples = 0; }},
+           {"blur_sigma_px", [](TurntableStationOptions* o) { o->blur_sigma_px = -1; }}}) {
+    TurntableStationOptions o;
+    bad(&o);
+    try {
+      o.Check();
+      ADD_FAILURE() << field;
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.key(), field);
+    }
+  }
   TurntableStationOptions options;
   options.angle_step_deg = 0;
   try {

@@ -16,6 +16,7 @@
 #include "cadinspect/geometry/assembly.h"
 #include "cadinspect/geometry/segmentation.h"
 #include "cadinspect/render/raycaster.h"
+#include "cadinspect/render/renderer.h"
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
 
@@ -81,6 +82,7 @@ void TrackingOptions::Check() const {
   if (!(occlusion_bias_mm > 0 && std::isfinite(occlusion_bias_mm))) {
     throw InputError("<options>", "occlusion_bias_mm", "expected a finite value > 0");
   }
+  if (!(border_px >= 0 && border_px <= 20)) throw InputError("<options>", "border_px", "expected 0..20 px");
 }
 
 SurfaceGrid MakeSurfaceGrid(const Mesh& part, const SurfaceGridOptions& options) {
@@ -239,6 +241,14 @@ SurfaceGrid MakeSurfaceGrid(const Mesh& part, const SurfaceGridOptions& options)
     }
     grid.surfaces.push_back(surface);
   }
+  grid.surface_of_triangle.assign(part.triangles().size(), -1);
+  std::vector<int> surface_of_region(segmentation.regions.size(), -1);
+  for (std::size_t k = 0; k < grid.surfaces.size(); ++k)
+    surface_of_region[static_cast<std::size_t>(grid.surfaces[k].region)] = static_cast<int>(k);
+  for (std::size_t t = 0; t < grid.surface_of_triangle.size() && t < segmentation.region_of_triangle.size(); ++t) {
+    const int region = segmentation.region_of_triangle[t];
+    if (region >= 0) grid.surface_of_triangle[t] = surface_of_region[static_cast<std::size_t>(region)];
+  }
   return grid;
 }
 
@@ -257,7 +267,12 @@ TransitionTracker::TransitionTracker(const SurfaceGrid& grid, const Mesh& part,
     CADINSPECT_CHECK(point.surface >= 0 && point.surface < static_cast<int>(grid.surfaces.size()));
     const GridSurface& surface = grid.surfaces[point.surface];
     points_.push_back({point.point_in_part, point.normal_in_part,
-                       0.5 * grid.spacing_mm * surface.u, 0.5 * grid.spacing_mm * surface.v});
+                       0.5 * grid.spacing_mm * surface.u, 0.5 * grid.spacing_mm * surface.v, point.surface});
+  }
+  if (options.border_px > 0) {
+    if (grid.surface_of_triangle.size() != part.triangles().size())
+      throw InputError("<tracking>", "grid", "expected the grid of this part (one surface per triangle)");
+    surface_of_triangle_ = grid.surface_of_triangle;
   }
   Assembly assembly;
   assembly.name = "tracked_part";
@@ -284,8 +299,11 @@ struct Projected {
   Eigen::Vector2d centre;
 };
 
+// The maximum over the pixels whose centres fall inside the projected cell (and the
+// pixel nearest its centre). With `interior` (CV_32S, the surface a pixel lies well
+// inside, -1 elsewhere), only the pixels of `surface` there count: NaN when none does.
 template <typename T>
-float CellMax(const cv::Mat& image, const Projected& projected) {
+float CellMax(const cv::Mat& image, const Projected& projected, const cv::Mat& interior, int surface) {
   const int width = image.cols, height = image.rows;
   const auto& c = projected.corners;
   double signed_area = 0;
@@ -311,10 +329,15 @@ float CellMax(const cv::Mat& image, const Projected& projected) {
   }
   const int nearest_x = std::clamp(static_cast<int>(std::lround(projected.centre.x())), 0, width - 1);
   const int nearest_y = std::clamp(static_cast<int>(std::lround(projected.centre.y())), 0, height - 1);
-  float best = static_cast<float>(image.ptr<T>(nearest_y)[nearest_x]);
+  const bool banded = !interior.empty();
+  float best = banded ? -std::numeric_limits<float>::infinity() : static_cast<float>(image.ptr<T>(nearest_y)[nearest_x]);
+  if (banded && interior.ptr<int>(nearest_y)[nearest_x] == surface)
+    best = static_cast<float>(image.ptr<T>(nearest_y)[nearest_x]);
   for (int y = y_lo; y <= y_hi; ++y) {
     const T* row = image.ptr<T>(y);
+    const int* label = banded ? interior.ptr<int>(y) : nullptr;
     for (int x = x_lo; x <= x_hi; ++x) {
+      if (banded && label[x] != surface) continue;
       bool inside = true;
       for (const Eigen::Vector3d& line : lines) {
         if (line.x() * x + line.y() * y + line.z() < 0) {
@@ -325,7 +348,42 @@ float CellMax(const cv::Mat& image, const Projected& projected) {
       if (inside) best = std::max(best, static_cast<float>(row[x]));
     }
   }
-  return best;
+  return std::isfinite(best) ? best : std::numeric_limits<float>::quiet_NaN();
+}
+
+// Per pixel, the surface it lies inside with at least `radius` pixels of the same
+// surface all round (a disc), or -1: the part rendered at the pose (triangle ids mapped
+// to surfaces), each surface's mask eroded.
+cv::Mat InteriorSurfaces(const Raycaster& raycaster, const Camera& camera, const Rigid3& cam_from_part,
+                         const std::vector<int>& surface_of_triangle, double radius) {
+  RenderOptions render;
+  render.depth = render.part_id = render.normal = render.shaded = false;
+  const cv::Mat triangles = Render(raycaster, camera, cam_from_part, render).triangle_id;
+  cv::Mat surfaces(triangles.size(), CV_32S, cv::Scalar(-1));
+  int most = -1;
+  for (int y = 0; y < triangles.rows; ++y) {
+    const int* t = triangles.ptr<int>(y);
+    int* out = surfaces.ptr<int>(y);
+    for (int x = 0; x < triangles.cols; ++x)
+      if (t[x] >= 0 && t[x] < static_cast<int>(surface_of_triangle.size())) {
+        out[x] = surface_of_triangle[static_cast<std::size_t>(t[x])];
+        most = std::max(most, out[x]);
+      }
+  }
+  const int r = static_cast<int>(std::floor(radius));
+  cv::Mat disc(2 * r + 1, 2 * r + 1, CV_8U, cv::Scalar(0));
+  for (int dy = -r; dy <= r; ++dy)
+    for (int dx = -r; dx <= r; ++dx)
+      if (dx * dx + dy * dy <= radius * radius) disc.at<std::uint8_t>(dy + r, dx + r) = 1;
+  cv::Mat interior(triangles.size(), CV_32S, cv::Scalar(-1));
+  for (int s = 0; s <= most; ++s) {
+    cv::Mat mask = surfaces == s, eroded;
+    if (cv::countNonZero(mask) == 0) continue;
+    // Outside the image counts as another surface (the cell may not be whole there).
+    cv::erode(mask, eroded, disc, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
+    interior.setTo(s, eroded);
+  }
+  return interior;
 }
 
 }  // namespace
@@ -399,6 +457,9 @@ void TransitionTracker::AddFrame(int frame, const cv::Mat& image, const Rigid3& 
   }
 
   const bool is_float = image.depth() == CV_32F;
+  const cv::Mat interior = options_.border_px > 0
+                               ? InteriorSurfaces(*raycaster_, camera_, cam_from_part, surface_of_triangle_, options_.border_px)
+                               : cv::Mat();
   tbb::parallel_for(tbb::blocked_range<int>(0, static_cast<int>(candidates.size()), 64),
                     [&](const tbb::blocked_range<int>& range) {
                       for (int k = range.begin(); k < range.end(); ++k) {
@@ -407,9 +468,10 @@ void TransitionTracker::AddFrame(int frame, const cv::Mat& image, const Rigid3& 
                           occluded_.at<std::uint8_t>(p, frame) = 1;
                           continue;
                         }
+                        const int surface = points_[p].surface;
                         transitions_.at<float>(p, frame) =
-                            is_float ? CellMax<float>(image, projected[p])
-                                     : CellMax<std::uint8_t>(image, projected[p]);
+                            is_float ? CellMax<float>(image, projected[p], interior, surface)
+                                     : CellMax<std::uint8_t>(image, projected[p], interior, surface);
                       }
                     });
   if (!added_[frame]) {

@@ -32,7 +32,11 @@
 //    per frame for all candidate points).
 // Its value is then the maximum of the image over the pixels whose centres fall inside
 // the projected cell (a convex quadrilateral; pixels on its edges count), and at least
-// the pixel nearest to the projected point. Points are processed in parallel (oneTBB);
+// the pixel nearest to the projected point. With the border band (border_px > 0, the
+// default; issue 21) only those of the pixels that lie border_px inside the point's own
+// surface in the part rendered at the frame's pose count, and a cell left with none is
+// not seen in that frame: pixels along an edge mix the next face's light (pixel area,
+// blur, pose error) and the paper's max took it. Points are processed in parallel (oneTBB);
 // each writes only its own entries, so the result does not depend on the thread count.
 //
 // Clustering (ClusterPoints): connected components of flagged points on one surface,
@@ -96,6 +100,7 @@ struct SurfaceGrid {
   double spacing_mm = 0;
   std::vector<GridSurface> surfaces;  // in the segmentation's region order
   std::vector<GridPoint> points;      // grouped by surface
+  std::vector<int> surface_of_triangle;  // per part triangle: its surface, -1 for none
   int regions = 0;                    // regions found by the segmentation
   int small_regions = 0;              // below min_area_mm2, not surfaces
   int empty_regions = 0;              // large enough but no point kept (too narrow)
@@ -111,6 +116,15 @@ struct TrackingOptions {
   double occlusion_bias_mm = 0.01;  // occlusion rays start this far above the surface; > 0
   bool whole_cell_visible = true;   // also the cell's four corners must be unoccluded (else
                                     // its max can take the occluder's pixels at a shadow's edge)
+  // Border band (issue 21): the part is rendered at each frame's pose (triangle ids), and
+  // a cell takes only the pixels whose centre has its own surface within this radius
+  // all round: pixels whose footprint, blur or pose error reaches another face, the
+  // table or the background are left out. A frame where none of the cell's pixels
+  // remain leaves the point unseen there (NaN). 0: the paper's cell, every pixel
+  // whose centre falls inside it. The default 2 px covers half a pixel of integration,
+  // about a pixel of lens blur or a renderer's pixel filter, and the pose's uncertainty
+  // (0.05 mm, 0.6 px at 12 px/mm); docs/TURNTABLE.md, "Borders".
+  double border_px = 2.0;
 
   void Check() const;  // InputError("<options>", field, ...)
 };
@@ -150,12 +164,14 @@ class TransitionTracker {
     Eigen::Vector3d normal;
     Eigen::Vector3d half_u;  // spacing / 2 along the surface's u
     Eigen::Vector3d half_v;
+    int surface = -1;
   };
 
   Camera camera_;
   TrackingOptions options_;
   std::vector<TrackedPoint> points_;
   std::unique_ptr<Raycaster> raycaster_;
+  std::vector<int> surface_of_triangle_;
   cv::Mat transitions_;
   cv::Mat occluded_;
   std::vector<std::uint8_t> added_;

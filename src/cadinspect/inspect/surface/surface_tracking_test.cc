@@ -241,7 +241,9 @@ TEST(Tracking, ValueIsTheMaxOverTheProjectedCell) {
   cv::Mat pattern32;
   pattern.convertTo(pattern32, CV_32F);
   const double angle = 30.0;
-  TransitionTracker tracker(grid, TurntablePart(), TurntableCamera(), 2);
+  TrackingOptions paper;  // the paper's cell: every pixel whose centre falls inside it
+  paper.border_px = 0;
+  TransitionTracker tracker(grid, TurntablePart(), TurntableCamera(), 2, paper);
   tracker.AddFrame(0, pattern, CamFromPart(angle));
   tracker.AddFrame(1, pattern32, CamFromPart(angle));
   EXPECT_EQ(tracker.frames_added(), 2);
@@ -264,6 +266,52 @@ TEST(Tracking, ValueIsTheMaxOverTheProjectedCell) {
             << mismatched << " mismatched\n";
   EXPECT_GT(checked, 2500);  // base and step tops (1470), -y side, -x side, riser...
   EXPECT_EQ(mismatched, 0);
+}
+
+// The border band (issue 21): an image where the step's top (z = 14) is bright and all
+// else dark, blurred as a lens and a sensor's pixel area blur it, so that the top's light
+// spills a pixel or two onto the faces below its edges. With the paper's cell the points
+// of the riser and the sides next to that edge take the spill as their max; with the band
+// no other face's point sees it, and the points that keep a value are still most of them.
+TEST(Tracking, BorderBandKeepsTheNextFacesLightOut) {
+  const SurfaceGrid& grid = DefaultGrid();
+  const int top = FindSurface(grid, Eigen::Vector3d::UnitZ(), 14.0);
+  ASSERT_GE(top, 0);
+  const double angle = 250.0;  // the riser (+x) and the -y side face the camera
+  const std::unique_ptr<Raycaster> raycaster = PartRaycaster();
+  RenderOptions ids;
+  ids.depth = ids.part_id = ids.normal = ids.shaded = false;
+  const cv::Mat triangles = Render(*raycaster, TurntableCamera(), CamFromPart(angle), ids).triangle_id;
+  cv::Mat image(kHeight, kWidth, CV_32F, cv::Scalar(20));
+  for (int y = 0; y < kHeight; ++y)
+    for (int x = 0; x < kWidth; ++x) {
+      const int t = triangles.at<int>(y, x);
+      if (t >= 0 && grid.surface_of_triangle[static_cast<std::size_t>(t)] == top) image.at<float>(y, x) = 200;
+    }
+  cv::GaussianBlur(image, image, cv::Size(0, 0), 0.7);
+  TrackingOptions paper, banded;
+  paper.border_px = 0;
+  TransitionTracker with_cell(grid, TurntablePart(), TurntableCamera(), 1, paper);
+  TransitionTracker with_band(grid, TurntablePart(), TurntableCamera(), 1, banded);
+  with_cell.AddFrame(0, image, CamFromPart(angle));
+  with_band.AddFrame(0, image, CamFromPart(angle));
+  int spilled_cell = 0, spilled_band = 0, seen_cell = 0, seen_band = 0;
+  for (int p = 0; p < with_cell.point_count(); ++p) {
+    if (grid.points[p].surface == top) continue;
+    const float a = with_cell.transitions().at<float>(p, 0), b = with_band.transitions().at<float>(p, 0);
+    if (std::isfinite(a)) ++seen_cell, spilled_cell += a > 25;
+    if (std::isfinite(b)) ++seen_band, spilled_band += b > 25;
+  }
+  std::cout << "[ figures  ] points of other faces: " << seen_cell << " seen, " << spilled_cell
+            << " with the top's light (paper's cell); " << seen_band << " seen, " << spilled_band << " (band)\n";
+  EXPECT_GT(spilled_cell, 20);
+  EXPECT_EQ(spilled_band, 0);
+  EXPECT_GT(seen_band, 0.8 * seen_cell);
+  // The top's own points keep the top's value.
+  for (int p = grid.surfaces[top].first_point; p < grid.surfaces[top].first_point + grid.surfaces[top].point_count; ++p) {
+    const float b = with_band.transitions().at<float>(p, 0);
+    if (std::isfinite(b)) EXPECT_NEAR(b, 200, 1) << p;
+  }
 }
 
 TEST(Tracking, VisibilityFollowsTheGeometry) {
@@ -403,7 +451,9 @@ TEST(Tracking, FullTurnOfTheRealGrid) {
   ASSERT_EQ(shaded.type(), CV_32F);
 
   constexpr int kFrames = 360;
-  TransitionTracker tracker(grid, TurntablePart(), camera, kFrames);
+  TrackingOptions paper;  // the frame counts below are the cells' geometry, without the border band
+  paper.border_px = 0;
+  TransitionTracker tracker(grid, TurntablePart(), camera, kFrames, paper);
   const auto start = std::chrono::steady_clock::now();
   for (int f = 0; f < kFrames; ++f) tracker.AddFrame(f, shaded, CamFromPart(f));
   const double seconds =
