@@ -607,6 +607,11 @@ TEST(Tracking, BadOptionsNameTheField) {
   testing::ExpectInputErrorKey(tracker_with([](auto& o) { o.min_facing_cos = 1.0; }), "min_facing_cos");
   testing::ExpectInputErrorKey(tracker_with([](auto& o) { o.min_facing_cos = -0.1; }), "min_facing_cos");
   testing::ExpectInputErrorKey(tracker_with([](auto& o) { o.occlusion_bias_mm = 0; }), "occlusion_bias_mm");
+  testing::ExpectInputErrorKey(tracker_with([](auto& o) { o.border_px = -1; }), "border_px");
+  // The band needs the grid of this part: one surface per triangle.
+  SurfaceGrid foreign = grid;
+  foreign.surface_of_triangle.pop_back();
+  testing::ExpectInputErrorKey([&] { TransitionTracker tracker(foreign, TurntablePart(), camera, 3); }, "grid");
   testing::ExpectInputErrorKey([&] { TransitionTracker tracker(grid, TurntablePart(), camera, 0); }, "frames");
   testing::ExpectInputErrorKey([&] { TransitionTracker tracker(grid, TurntablePart(), Camera(), 3); }, "camera");
 
