@@ -314,6 +314,18 @@ void SolvePnp(const std::vector<cv::Point3d>& object_points, const std::vector<c
   out->ok = true;
 }
 
+// kTooFewFeatures with its message when either image has fewer keypoints than
+// min_matches; `which` qualifies the render's ("", " with a 3D point").
+bool TooFewFeatures(const ModelPnpOptions& options, const char* which, RoundOutcome* out) {
+  if (out->render_keypoints >= options.min_matches && out->captured_keypoints >= options.min_matches) return false;
+  out->stop = ModelPnpStop::kTooFewFeatures;
+  std::ostringstream message;
+  message << out->render_keypoints << " keypoints" << which << " on the render, " << out->captured_keypoints
+          << " on the capture (" << options.min_matches << " needed)";
+  out->message = message.str();
+  return true;
+}
+
 RoundOutcome RunRound(const cv::Mat& captured_smoothed, const Features& captured, const Camera& camera,
                       const Rigid3& render_cam_from_world, const Raycaster& raycaster,
                       const ModelPnpOptions& options, const ReferenceImageFn& render_reference, Seconds* seconds) {
@@ -339,14 +351,7 @@ RoundOutcome RunRound(const cv::Mat& captured_smoothed, const Features& captured
   const Features render = DetectAkaze(ToGrey8(reference), options.akaze);
   Lap(seconds, "akaze_render", &clock);
   out.render_keypoints = static_cast<int>(render.keypoints.size());
-  if (out.render_keypoints < options.min_matches || out.captured_keypoints < options.min_matches) {
-    out.stop = ModelPnpStop::kTooFewFeatures;
-    std::ostringstream message;
-    message << out.render_keypoints << " keypoints on the render, " << out.captured_keypoints
-            << " on the capture (" << options.min_matches << " needed)";
-    out.message = message.str();
-    return out;
-  }
+  if (TooFewFeatures(options, "", &out)) return out;
   const std::vector<std::pair<int, int>> pairs = MatchFeatures(render, captured, options);
   Lap(seconds, "match", &clock);
 
@@ -660,14 +665,7 @@ RoundOutcome MatchKeyframe(Keyframe* kf, double scale, const Features& captured,
   Clock::time_point clock = Clock::now();
   out.render_keypoints = static_cast<int>(model.features.keypoints.size());
   out.captured_keypoints = static_cast<int>(captured.keypoints.size());
-  if (out.render_keypoints < options.min_matches || out.captured_keypoints < options.min_matches) {
-    out.stop = ModelPnpStop::kTooFewFeatures;
-    std::ostringstream message;
-    message << out.render_keypoints << " keypoints with a 3D point on the render, " << out.captured_keypoints
-            << " on the capture (" << options.min_matches << " needed)";
-    out.message = message.str();
-    return out;
-  }
+  if (TooFewFeatures(options, " with a 3D point", &out)) return out;
   const std::vector<std::pair<int, int>> pairs = MatchFeatures(model.features, captured, options);
   Lap(seconds, "match", &clock);
   std::vector<cv::Point2f> from, initial;
