@@ -3,9 +3,7 @@
 // sequences, each calibrated, located, tracked and judged; result.json and report.html.
 #include <filesystem>
 #include <iomanip>
-#include <cmath>
 #include <iostream>
-#include <sstream>
 
 #include "commands.h"
 #include "cadinspect/report/turntable_report.h"
@@ -124,28 +122,8 @@ Action RegisterTurntable(CLI::App& app) {
                     << e.pose_position_error_mm << " mm, " << e.pose_angle_error_deg << " deg\n";
         }
       }
-      if (o->write_transitions && run.result.ok) {
-        const TurntableInspectionResult& res = run.result;
-        std::ostringstream csv;
-        csv << "point,surface,i,j,x_mm,y_mm,z_mm,status,distance,lambda";
-        for (int f = 0; f < res.transitions.cols; ++f) csv << ",f" << f;
-        csv << "\n";
-        for (std::size_t p = 0; p < res.grid.points.size(); ++p) {
-          const GridPoint& g = res.grid.points[p];
-          const PointStatus st = res.status[p];
-          csv << p << ',' << g.surface << ',' << g.i << ',' << g.j << ',' << g.point_in_part.x() << ','
-              << g.point_in_part.y() << ',' << g.point_in_part.z() << ','
-              << (st == PointStatus::kAbnormal ? "abnormal" : st == PointStatus::kNormal ? "normal" : "uninspected") << ','
-              << res.distance[p] << ',' << res.lambda[p];
-          for (int f = 0; f < res.transitions.cols; ++f) {
-            const float v = res.transitions.at<float>(static_cast<int>(p), f);
-            csv << ',';
-            if (std::isfinite(v)) csv << v;
-          }
-          csv << "\n";
-        }
-        WriteFileAtomically(out / (run.sequence.name + "_transitions.csv"), csv.str());
-      }
+      if (o->write_transitions && run.result.ok)
+        WriteFileAtomically(out / (run.sequence.name + "_transitions.csv"), TransitionsCsv(run.result));
       runs.push_back(std::move(run));
     }
     WriteJsonFile(out / "result.json", TurntableRunsToJson(runs));

@@ -23,6 +23,17 @@ Assembly Wall(double albedo, double specular) {
   return a;
 }
 
+// The matte wall with a 200 x 200 mm block `height_mm` tall standing on it.
+Assembly WallWithBlock(double height_mm) {
+  Assembly step = Wall(0.6, 0.0);
+  Part block;
+  block.name = "block";
+  block.mesh = std::make_shared<const Mesh>(MakeBox(Eigen::Vector3d(200, 200, height_mm), Eigen::Vector3d(-100, -100, 0)));
+  block.mesh_source = "<block>";
+  step.AddPart(block);
+  return step;
+}
+
 // Noise of the depth of a wall facing the camera at a distance: mean and sigma over the
 // centre of the image.
 std::pair<double, double> DepthStatistics(const cv::Mat& depth) {
@@ -68,12 +79,7 @@ TEST(DepthCameraTest, DarkAndMirrorLikeSurfacesAndDepthEdgesReturnNothing) {
   const double disc = std::numbers::pi * std::pow(365.0 * std::tan(8.0 * std::numbers::pi / 180), 2);
   EXPECT_NEAR(lost, disc, 0.1 * disc);
   // A block on the wall: the pixels at its outline (a 60 mm step) are lost.
-  Assembly step = Wall(0.6, 0.0);
-  Part block;
-  block.name = "block";
-  block.mesh = std::make_shared<const Mesh>(MakeBox(Eigen::Vector3d(200, 200, 60), Eigen::Vector3d(-100, -100, 0)));
-  block.mesh_source = "<block>";
-  step.AddPart(block);
+  const Assembly step = WallWithBlock(60);
   const cv::Mat depth = SimDepthCamera(step, KinectOneDepthCamera()).Capture(cam_from_world);
   const cv::Mat exact = SimDepthCamera(step, KinectOneDepthCamera()).RenderExact(cam_from_world);
   int edge_lost = 0, edges = 0;
@@ -96,12 +102,7 @@ TEST(DepthCameraTest, DarkAndMirrorLikeSurfacesAndDepthEdgesReturnNothing) {
 // edge; flying pixels between the two sides of a step.
 TEST(DepthCameraTest, BiasDropoutsAndFlyingPixelsAsAsked) {
   const Rigid3 cam_from_world = Rigid3::LookAt(Eigen::Vector3d(0, 0, 1000), Eigen::Vector3d::Zero(), Eigen::Vector3d::UnitY());
-  Assembly step = Wall(0.6, 0.0);
-  Part block;
-  block.name = "block";
-  block.mesh = std::make_shared<const Mesh>(MakeBox(Eigen::Vector3d(200, 200, 100), Eigen::Vector3d(-100, -100, 0)));
-  block.mesh_source = "<block>";
-  step.AddPart(block);
+  const Assembly step = WallWithBlock(100);
   DepthCameraOptions plain;
   plain.noise_floor_mm = plain.noise_at_1m_mm = plain.depth_step_mm = 0;  // exact depth: the effects alone
   const cv::Mat exact = SimDepthCamera(step, KinectOneDepthCamera(), plain).RenderExact(cam_from_world);

@@ -11,6 +11,7 @@
 #include <numbers>
 #include <map>
 #include <set>
+#include <sstream>
 
 #include "cadinspect/io/image_io.h"
 #include "cadinspect/util/error.h"
@@ -105,6 +106,30 @@ void TurntableInspectionOptions::Check() const {
   for (double f : lambda_factors) {
     if (!(f > 0 && std::isfinite(f))) throw InputError("<options>", "lambda_factors", "expected numbers > 0");
   }
+}
+
+std::string TransitionsCsv(const TurntableInspectionResult& result) {
+  std::ostringstream csv;
+  csv << "point,surface,i,j,x_mm,y_mm,z_mm,status,distance,lambda";
+  for (int f = 0; f < result.transitions.cols; ++f) csv << ",f" << f;
+  csv << "\n";
+  for (std::size_t p = 0; p < result.grid.points.size(); ++p) {
+    const GridPoint& g = result.grid.points[p];
+    const PointStatus status = p < result.status.size() ? result.status[p] : PointStatus::kUninspected;
+    csv << p << ',' << g.surface << ',' << g.i << ',' << g.j << ',' << g.point_in_part.x() << ','
+        << g.point_in_part.y() << ',' << g.point_in_part.z() << ','
+        << (status == PointStatus::kAbnormal ? "abnormal" : status == PointStatus::kNormal ? "normal" : "uninspected")
+        << ',' << (p < result.distance.size() ? result.distance[p] : kNaN) << ','
+        << (p < result.lambda.size() ? result.lambda[p] : kNaN);
+    if (static_cast<int>(p) < result.transitions.rows)
+      for (int f = 0; f < result.transitions.cols; ++f) {
+        const float v = result.transitions.at<float>(static_cast<int>(p), f);
+        csv << ',';
+        if (std::isfinite(v)) csv << v;
+      }
+    csv << "\n";
+  }
+  return csv.str();
 }
 
 Rigid3 CamFromPart(const TurntableInspectionResult& result, double angle_deg) {

@@ -112,6 +112,12 @@ TurntableInspectionResult InspectTurntable(const TurntableSequence& sequence,
 // cam_from_part of frame k, from the calibration and the pose.
 Rigid3 CamFromPart(const TurntableInspectionResult& result, double angle_deg);
 
+// The grid points as CSV, a row each: point, surface, i, j, x_mm, y_mm, z_mm, status
+// (normal, abnormal, uninspected), distance, lambda, then the grey value in each frame
+// f0, f1, ... (empty where the point was not seen). For looking at transitions outside
+// the program (docs/TURNTABLE.md, "Borders").
+std::string TransitionsCsv(const TurntableInspectionResult& result);
+
 struct TurntableDefectScore {
   std::string name, kind;
   double area_mm2 = 0;

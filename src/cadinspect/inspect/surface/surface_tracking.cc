@@ -353,35 +353,36 @@ float CellMax(const cv::Mat& image, const Projected& projected, const cv::Mat& i
 
 // Per pixel, the surface it lies inside with at least `radius` pixels of the same
 // surface all round (a disc), or -1: the part rendered at the pose (triangle ids mapped
-// to surfaces), each surface's mask eroded.
+// to surfaces); a pixel is inside when the smallest and the largest label over its disc
+// are its own (one erosion and one dilation of the label image, whatever the number of
+// surfaces). Outside the image counts as another surface (the cell may not be whole there).
 cv::Mat InteriorSurfaces(const Raycaster& raycaster, const Camera& camera, const Rigid3& cam_from_part,
                          const std::vector<int>& surface_of_triangle, double radius) {
   RenderOptions render;
   render.depth = render.part_id = render.normal = render.shaded = false;
   const cv::Mat triangles = Render(raycaster, camera, cam_from_part, render).triangle_id;
-  cv::Mat surfaces(triangles.size(), CV_32S, cv::Scalar(-1));
-  int most = -1;
+  cv::Mat labels(triangles.size(), CV_32F, cv::Scalar(-1));  // small integers, exact in float
   for (int y = 0; y < triangles.rows; ++y) {
     const int* t = triangles.ptr<int>(y);
-    int* out = surfaces.ptr<int>(y);
+    float* out = labels.ptr<float>(y);
     for (int x = 0; x < triangles.cols; ++x)
-      if (t[x] >= 0 && t[x] < static_cast<int>(surface_of_triangle.size())) {
-        out[x] = surface_of_triangle[static_cast<std::size_t>(t[x])];
-        most = std::max(most, out[x]);
-      }
+      if (t[x] >= 0 && t[x] < static_cast<int>(surface_of_triangle.size()))
+        out[x] = static_cast<float>(surface_of_triangle[static_cast<std::size_t>(t[x])]);
   }
   const int r = static_cast<int>(std::floor(radius));
   cv::Mat disc(2 * r + 1, 2 * r + 1, CV_8U, cv::Scalar(0));
   for (int dy = -r; dy <= r; ++dy)
     for (int dx = -r; dx <= r; ++dx)
       if (dx * dx + dy * dy <= radius * radius) disc.at<std::uint8_t>(dy + r, dx + r) = 1;
+  cv::Mat low, high;
+  cv::erode(labels, low, disc, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(-2));
+  cv::dilate(labels, high, disc, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(-2));
   cv::Mat interior(triangles.size(), CV_32S, cv::Scalar(-1));
-  for (int s = 0; s <= most; ++s) {
-    cv::Mat mask = surfaces == s, eroded;
-    if (cv::countNonZero(mask) == 0) continue;
-    // Outside the image counts as another surface (the cell may not be whole there).
-    cv::erode(mask, eroded, disc, cv::Point(-1, -1), 1, cv::BORDER_CONSTANT, cv::Scalar(0));
-    interior.setTo(s, eroded);
+  for (int y = 0; y < labels.rows; ++y) {
+    const float *l = labels.ptr<float>(y), *lo = low.ptr<float>(y), *hi = high.ptr<float>(y);
+    int* out = interior.ptr<int>(y);
+    for (int x = 0; x < labels.cols; ++x)
+      if (l[x] >= 0 && lo[x] == l[x] && hi[x] == l[x]) out[x] = static_cast<int>(l[x]);
   }
   return interior;
 }
