@@ -45,7 +45,8 @@ struct AkazeOptions {
 // How the pose is found (docs/PORES.md, "Model-based PnP"):
 //  - kRenderRounds: the paper's round (render at the pose, AKAZE on the render and on the
 //    capture, match, ray cast, patch alignment, PnP), repeated `rounds` times from each
-//    estimate. About 10 s per image at 2104 x 1560 (three renders and four AKAZE runs).
+//    estimate. About 1.35 s per estimate at 2104 x 1560 (three renders and four AKAZE
+//    runs; 3.7 s before the one-pass matcher); docs/BENCHMARKS.md.
 //  - kKeyframe: the reference at a pose is a keyframe built once (a ModelPnpCache keeps
 //    it for the next image planned there): textured points on a grid with their 3D points
 //    by ray casting, and AKAZE features only when they are needed. First the keyframe's
