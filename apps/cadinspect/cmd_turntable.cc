@@ -54,6 +54,10 @@ Action RegisterTurntable(CLI::App& app) {
   app.add_option("--spacing", o->inspection.grid.spacing_mm, "grid point spacing on the surfaces, mm")->capture_default_str();
   app.add_option("--min-defect-points", o->inspection.min_defect_points, "smaller clusters of abnormal points are no defect")
       ->capture_default_str();
+  app.add_option("--defect-peak-lambdas", o->inspection.defect_peak_lambdas,
+                 "a cluster of abnormal points is a defect only when one of its points lies this many lambdas out; "
+                 "its other points join it above lambda (1: the paper's rule, every cluster)")
+      ->capture_default_str();
   app.add_option("--out", o->out, "output folder for result.json and report.html")->required();
   app.add_flag("--write-transitions", o->write_transitions,
                "also write OUT/<sequence>_transitions.csv: per grid point its surface, lattice place, position, "

@@ -115,6 +115,7 @@ Json RunJson(const TurntableRun& run) {
   }
   json["defects"] = defects;
   json["dropped_clusters"] = r.dropped_clusters;
+  json["weak_clusters"] = r.weak_clusters;
   Json abnormal = Json::array();
   for (std::size_t i = 0; i < r.status.size(); ++i) {
     if (r.status[i] == PointStatus::kAbnormal) abnormal.push_back(VectorToJson(r.grid.points[i].point_in_part));
@@ -291,7 +292,11 @@ std::string TurntableReportHtml(const std::vector<TurntableRun>& runs, const std
            << FixedOrDash(d.area_mm2, 2) << "</td><td>" << FixedOrDash(d.length_mm, 2) << "</td><td>" << FixedOrDash(d.peak_ratio, 2)
            << "</td></tr>";
     }
-    page << "</table><h3>Transitions</h3><p>Grey level of surface points over the turn (the paper's figure 5): "
+    page << "</table><p>Clusters of abnormal points not counted as defects: " << r.dropped_clusters
+         << " below the minimum point count, " << r.weak_clusters
+         << " whose peak stays below the defect rule's multiple of lambda (result.json: dropped_clusters, "
+            "weak_clusters).</p>";
+    page << "<h3>Transitions</h3><p>Grey level of surface points over the turn (the paper's figure 5): "
             "red the most abnormal points, grey normal points of the same surface.</p>";
     std::vector<int> shown;
     for (const TurntableDefectFound& d : r.defects) {

@@ -82,6 +82,15 @@ int BorderThreshold(const cv::Mat& image) {
   return static_cast<int>(std::clamp(std::ceil(median + std::max(10.0, spread)), 1.0, 254.0));
 }
 
+// The defects among the flagged points: clusters of at least min_defect_points points
+// holding a point of ratio (value / threshold) at least defect_peak_lambdas.
+std::vector<PointCluster> DefectClusters(const SurfaceGrid& grid, const std::vector<std::uint8_t>& flagged,
+                                         const std::vector<double>& ratio, const TurntableInspectionOptions& options,
+                                         int* dropped_clusters = nullptr, int* weak_clusters = nullptr) {
+  return KeepPeakedClusters(ClusterPoints(grid, flagged, options.min_defect_points, dropped_clusters), ratio,
+                            options.defect_peak_lambdas, weak_clusters);
+}
+
 }  // namespace
 
 void SingleShotOptions::Check() const {
@@ -102,6 +111,9 @@ void TurntableInspectionOptions::Check() const {
     throw InputError("<options>", "min_window_fraction", "expected 0 < fraction <= 1");
   }
   if (min_defect_points < 1) throw InputError("<options>", "min_defect_points", "expected >= 1");
+  if (!(defect_peak_lambdas >= 1 && std::isfinite(defect_peak_lambdas))) {
+    throw InputError("<options>", "defect_peak_lambdas", "expected a number >= 1 (1: every cluster is a defect)");
+  }
   baseline.Check();
   for (double f : lambda_factors) {
     if (!(f > 0 && std::isfinite(f))) throw InputError("<options>", "lambda_factors", "expected numbers > 0");
@@ -248,16 +260,20 @@ TurntableInspectionResult InspectTurntable(const TurntableSequence& sequence,
   result.seconds.discrimination = stage.Lap();
   // Defects: clusters of abnormal points.
   std::vector<std::uint8_t> flagged(points);
-  for (std::size_t p = 0; p < points; ++p) flagged[p] = result.status[p] == PointStatus::kAbnormal;
+  std::vector<double> ratio(points);
+  for (std::size_t p = 0; p < points; ++p) {
+    flagged[p] = result.status[p] == PointStatus::kAbnormal;
+    ratio[p] = result.distance[p] / result.lambda[p];
+  }
   for (const PointCluster& cluster :
-       ClusterPoints(result.grid, flagged, options.min_defect_points, &result.dropped_clusters)) {
+       DefectClusters(result.grid, flagged, ratio, options, &result.dropped_clusters, &result.weak_clusters)) {
     TurntableDefectFound defect;
     defect.surface = cluster.surface;
     defect.points = cluster.points;
     defect.centroid_in_part = cluster.centroid_in_part;
     defect.area_mm2 = cluster.area_mm2;
     defect.length_mm = cluster.length_mm;
-    for (int p : cluster.points) defect.peak_ratio = std::max(defect.peak_ratio, result.distance[p] / result.lambda[p]);
+    for (int p : cluster.points) defect.peak_ratio = std::max(defect.peak_ratio, ratio[p]);
     result.defects.push_back(std::move(defect));
   }
   result.seconds.clustering = stage.Lap();
@@ -293,11 +309,12 @@ TruthLabels LabelPoints(const SurfaceGrid& grid, const std::vector<TurntableDefe
   return labels;
 }
 
-// Clusters of flagged points that touch no defect.
-int FalseDefects(const SurfaceGrid& grid, const std::vector<std::uint8_t>& flagged, const TruthLabels& labels,
-                 int min_points) {
+// Defects found among the flagged points (as InspectTurntable finds them) that touch no
+// true defect.
+int FalseDefects(const SurfaceGrid& grid, const std::vector<std::uint8_t>& flagged, const std::vector<double>& ratio,
+                 const TruthLabels& labels, const TurntableInspectionOptions& options) {
   int count = 0;
-  for (const PointCluster& cluster : ClusterPoints(grid, flagged, min_points)) {
+  for (const PointCluster& cluster : DefectClusters(grid, flagged, ratio, options)) {
     count += std::none_of(cluster.points.begin(), cluster.points.end(), [&](int p) { return labels.near[p]; });
   }
   return count;
@@ -365,15 +382,17 @@ TurntableEvaluation EvaluateTurntable(const TurntableInspectionResult& result, c
     LambdaRow row;
     row.factor = factor;
     std::vector<std::uint8_t> at(points);
+    std::vector<double> ratio(points);
     int flagged_count = 0;
     for (std::size_t p = 0; p < points; ++p) {
-      at[p] = std::isfinite(result.distance[p]) && result.distance[p] > factor * result.lambda[p];
+      ratio[p] = result.distance[p] / (factor * result.lambda[p]);
+      at[p] = std::isfinite(ratio[p]) && ratio[p] > 1;
       flagged_count += at[p];
     }
     int false_points = 0;
     score(at, &row.recall, &false_points);
     row.precision = flagged_count > 0 ? 1.0 - static_cast<double>(false_points) / flagged_count : kNaN;
-    row.false_defects = FalseDefects(grid, at, labels, options.min_defect_points);
+    row.false_defects = FalseDefects(grid, at, ratio, labels, options);
     evaluation.lambda_table.push_back(row);
   }
   // The single-shot baseline: per defect the frame where it shows best (frame 0 for a
@@ -425,8 +444,13 @@ TurntableEvaluation EvaluateTurntable(const TurntableInspectionResult& result, c
     for (std::size_t p = 0; p < points; ++p) values[p] = tracker.transitions().at<float>(static_cast<int>(p), 0);
     const double delta = RobustThreshold(values, options.baseline.threshold_mads);
     std::vector<std::uint8_t> at(points);
-    for (std::size_t p = 0; p < points; ++p) at[p] = std::isfinite(values[p]) && values[p] > delta;
-    evaluation.baseline_false_defects += FalseDefects(grid, at, labels, options.min_defect_points);
+    std::vector<double> ratio(points);
+    for (std::size_t p = 0; p < points; ++p) {
+      ratio[p] = values[p] / delta;
+      at[p] = std::isfinite(values[p]) && values[p] > delta;
+    }
+    // The same defect rule as ours (min_defect_points, defect_peak_lambdas of delta).
+    evaluation.baseline_false_defects += FalseDefects(grid, at, ratio, labels, options);
     for (std::size_t p = 0; p < points; ++p) {
       if (at[p] && !labels.near[p]) ++evaluation.baseline_false_points;
     }

@@ -52,6 +52,13 @@ struct TurntableInspectionOptions {
   DiscriminationOptions discrimination;
   double min_window_fraction = 0.5;  // a surface's window (see above), (0, 1]
   int min_defect_points = 3;         // smaller clusters of abnormal points are not defects
+  // Hysteresis (issue 21): a cluster of abnormal points is a defect only when one of its
+  // points lies this many lambdas from its surface's centroid; its other points join it
+  // above lambda alone, so a defect's extent (and its points' recall) is lambda's. Normal
+  // transitions that vary smoothly over a face (roughness, light near a concave corner)
+  // reach just past lambda in small clusters; defects stand 10 to 1,400 lambdas out
+  // (docs/TURNTABLE.md, "Borders"). 1: the paper's rule, every cluster is a defect.
+  double defect_peak_lambdas = 4.0;
   SingleShotOptions baseline;
   // Rows of the precision/recall-versus-lambda table: each surface's lambda times these.
   std::vector<double> lambda_factors = {0.5, 0.75, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0};
@@ -101,6 +108,7 @@ struct TurntableInspectionResult {
   std::vector<double> lambda;         // per grid point: its surface's lambda
   std::vector<TurntableDefectFound> defects;
   int dropped_clusters = 0;  // abnormal clusters below min_defect_points
+  int weak_clusters = 0;     // the others whose peak stays below defect_peak_lambdas
   int inspected = 0, abnormal = 0, uninspected = 0;
   TurntableStageSeconds seconds;
 };

@@ -5,6 +5,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <iostream>
 
 #include "cadinspect/testing/testing.h"
@@ -99,6 +100,40 @@ TEST(TurntableInspectionTest, DentFoundCleanPartClean) {
   EXPECT_GT(clean.result.uninspected, 1000);
 }
 
+// Issue 21: sequences rendered by Blender Cycles (path tracing, GGX metal with roughness
+// varied over the faces, pixel filter, real V grooves, sensor noise), not by our station.
+TEST(TurntableInspectionTest, BlenderSequencesEveryDefectNoFalseOne) {
+  CADINSPECT_REQUIRE_SHARED("turntable-dev");
+  int sequences = 0, paper_rule_false = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(testing::SharedData("turntable-dev"))) {
+    if (!std::filesystem::exists(entry.path() / "turntable.json")) continue;
+    ++sequences;
+    const TurntableSequence sequence = ReadTurntableSequence(entry.path());
+    const std::optional<TurntableTruth> truth = ReadTurntableTruth(entry.path());
+    ASSERT_TRUE(truth.has_value()) << entry.path();
+    const TurntableInspectionResult result = InspectTurntable(sequence);
+    ASSERT_TRUE(result.ok) << entry.path() << ": " << result.message;
+    const TurntableEvaluation e = EvaluateTurntable(result, sequence, *truth);
+    ExpectCalibratedAndLocated(e);
+    for (const TurntableDefectScore& d : e.defects) {
+      EXPECT_GE(d.recall, 0.9) << sequence.name << " " << d.name;
+      EXPECT_GT(d.truth_points, 10) << sequence.name << " " << d.name;
+    }
+    EXPECT_EQ(e.false_defects, 0) << sequence.name;
+    EXPECT_EQ(result.defects.size(), truth->defects.size()) << sequence.name;  // each scratch one defect
+    // The paper's rule (every cluster of abnormal points a defect) on the same points.
+    TurntableInspectionOptions paper;
+    paper.defect_peak_lambdas = 1;
+    const TurntableInspectionResult with_paper_rule = InspectTurntable(sequence, paper);
+    ASSERT_TRUE(with_paper_rule.ok);
+    EXPECT_EQ(with_paper_rule.abnormal, result.abnormal);
+    paper_rule_false += EvaluateTurntable(with_paper_rule, sequence, *truth, paper).false_defects;
+  }
+  EXPECT_GE(sequences, 2);
+  // The smooth change of the riser's glint near its corners makes one (docs/TURNTABLE.md).
+  EXPECT_GE(paper_rule_false, 1);
+}
+
 TEST(TurntableSequenceTest, BadFoldersNameTheFileAndKey) {
   TempDir dir;
   EXPECT_THROW(ReadTurntableSequence(dir.path()), InputError);  // no turntable.json
@@ -132,6 +167,23 @@ TEST(TurntableSequenceTest, BadFoldersNameTheFileAndKey) {
   } catch (const InputError& e) {
     EXPECT_EQ(e.key(), "board.inner_y") << e.what();
   }
+}
+
+TEST(TurntableInspectionTest, BadOptionsNameTheField) {
+  const auto with = [](const std::function<void(TurntableInspectionOptions&)>& change) {
+    return [change] {
+      TurntableInspectionOptions options;
+      change(options);
+      options.Check();
+    };
+  };
+  EXPECT_NO_THROW(with([](auto&) {})());
+  EXPECT_NO_THROW(with([](auto& o) { o.defect_peak_lambdas = 1; })());  // the paper's rule
+  testing::ExpectInputErrorKey(with([](auto& o) { o.defect_peak_lambdas = 0.5; }), "defect_peak_lambdas");
+  testing::ExpectInputErrorKey(with([](auto& o) { o.defect_peak_lambdas = std::nan(""); }), "defect_peak_lambdas");
+  testing::ExpectInputErrorKey(with([](auto& o) { o.min_defect_points = 0; }), "min_defect_points");
+  testing::ExpectInputErrorKey(with([](auto& o) { o.min_window_fraction = 0; }), "min_window_fraction");
+  testing::ExpectInputErrorKey(with([](auto& o) { o.lambda_factors = {1.0, -2.0}; }), "lambda_factors");
 }
 
 }  // namespace

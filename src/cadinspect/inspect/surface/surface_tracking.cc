@@ -560,4 +560,28 @@ std::vector<PointCluster> ClusterPoints(const SurfaceGrid& grid,
   return clusters;
 }
 
+std::vector<PointCluster> KeepPeakedClusters(std::vector<PointCluster> clusters, const std::vector<double>& strength,
+                                             double min_peak, int* weak_clusters) {
+  int weak = 0;
+  std::vector<PointCluster> kept;
+  for (PointCluster& cluster : clusters) {
+    double peak = -std::numeric_limits<double>::infinity();
+    for (int p : cluster.points) {
+      if (p < 0 || static_cast<std::size_t>(p) >= strength.size()) {
+        throw InputError("<clusters>", "strength",
+                         "expected a value for grid point " + std::to_string(p) + ", got " +
+                             std::to_string(strength.size()) + " values");
+      }
+      if (std::isfinite(strength[p])) peak = std::max(peak, strength[p]);
+    }
+    if (peak >= min_peak) {
+      kept.push_back(std::move(cluster));
+    } else {
+      ++weak;
+    }
+  }
+  if (weak_clusters != nullptr) *weak_clusters = weak;
+  return kept;
+}
+
 }  // namespace cadinspect

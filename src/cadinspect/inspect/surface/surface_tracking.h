@@ -197,4 +197,14 @@ std::vector<PointCluster> ClusterPoints(const SurfaceGrid& grid,
                                         const std::vector<std::uint8_t>& flagged, int min_points,
                                         int* dropped_clusters = nullptr);
 
+// Hysteresis on clusters (issue 21): the clusters holding a point whose strength (e.g. its
+// distance over its surface's lambda, the threshold that flagged it) reaches min_peak;
+// the others are counted in *weak_clusters (when not null). With flags at strength > 1
+// and min_peak > 1, a defect needs one point well above the threshold, and its rim points
+// still join it above the threshold alone; min_peak <= 1 then keeps every cluster (the
+// paper's rule). A cluster's NaN strengths are ignored.
+// InputError("<clusters>", "strength", ...) unless there is one value per grid point.
+std::vector<PointCluster> KeepPeakedClusters(std::vector<PointCluster> clusters, const std::vector<double>& strength,
+                                             double min_peak, int* weak_clusters = nullptr);
+
 }  // namespace cadinspect

@@ -579,6 +579,51 @@ TEST(Cluster, BlobsDiagonalsAndMinPoints) {
   EXPECT_EQ(split[1].points.size() + split[2].points.size(), 6u);
 }
 
+TEST(Cluster, HysteresisKeepsPeakedClustersWithTheirRim) {
+  const SurfaceGrid& grid = DefaultGrid();
+  const int top = FindSurface(grid, Eigen::Vector3d::UnitZ(), 8.0);
+  ASSERT_GE(top, 0);
+  auto index = [&](int i, int j) {
+    for (int p = grid.surfaces[top].first_point; p < grid.surfaces[top].first_point + grid.surfaces[top].point_count;
+         ++p) {
+      if (grid.points[p].i == i && grid.points[p].j == j) return p;
+    }
+    ADD_FAILURE() << "no point " << i << " " << j;
+    return 0;
+  };
+  // strength: distance / lambda. A defect: a 3 x 3 block whose centre stands 50 lambdas
+  // out and whose rim only just passes lambda; a smooth bump: a 3 x 3 block at 1.5 to 3.9.
+  std::vector<double> strength(grid.points.size(), 0.2);
+  std::vector<std::uint8_t> flagged(grid.points.size(), 0);
+  for (int j = 2; j <= 4; ++j) {
+    for (int i = 2; i <= 4; ++i) {
+      strength[index(i, j)] = (i == 3 && j == 3) ? 50.0 : 1.1;
+      strength[index(i + 10, j)] = 1.5 + 0.3 * (i - 2) + 0.9 * (j - 2);  // up to 3.9
+    }
+  }
+  strength[index(2, 2)] = std::nan("");  // ignored
+  for (std::size_t p = 0; p < flagged.size(); ++p) flagged[p] = strength[p] > 1.0;
+  flagged[index(2, 2)] = 1;
+  const std::vector<PointCluster> clusters = ClusterPoints(grid, flagged, 3);
+  ASSERT_EQ(clusters.size(), 2u);
+  int weak = -1;
+  const std::vector<PointCluster> defects = KeepPeakedClusters(clusters, strength, 4.0, &weak);
+  EXPECT_EQ(weak, 1);
+  ASSERT_EQ(defects.size(), 1u);
+  EXPECT_EQ(defects[0].points.size(), 9u);  // the rim joins the peak
+  EXPECT_EQ(std::count(defects[0].points.begin(), defects[0].points.end(), index(3, 3)), 1);
+  // The bump's peak is 3.9: kept at 3.9, not above it; min_peak 1 keeps both.
+  EXPECT_EQ(KeepPeakedClusters(clusters, strength, 3.9, &weak).size(), 2u);
+  EXPECT_EQ(weak, 0);
+  EXPECT_EQ(KeepPeakedClusters(clusters, strength, 3.91, &weak).size(), 1u);
+  EXPECT_EQ(KeepPeakedClusters(clusters, strength, 1.0, &weak).size(), 2u);
+  // A cluster of NaN strengths only has no peak.
+  std::vector<double> unknown(grid.points.size(), std::nan(""));
+  EXPECT_EQ(KeepPeakedClusters(clusters, unknown, 1.0, &weak).size(), 0u);
+  EXPECT_EQ(weak, 2);
+  testing::ExpectInputErrorKey([&] { KeepPeakedClusters(clusters, std::vector<double>(3, 1.0), 1.0); }, "strength");
+}
+
 // --- options --------------------------------------------------------------------
 
 TEST(Tracking, BadOptionsNameTheField) {
