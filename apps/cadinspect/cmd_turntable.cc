@@ -19,7 +19,7 @@ Action RegisterTurntable(CLI::App& app) {
     std::vector<std::string> parts, sequences;
     std::string out;
     bool simulate = false, overwrite = false, write_transitions = false;
-    double alpha = 1.0, calibration_step = 10.0, noise = 1.5, blur = 0;
+    double alpha = 1.0, calibration_step = 10.0, noise = 1.5, blur = 0, shininess_variation = 0, edge_radius = 0;
     int pixel_samples = 1;
     std::uint64_t seed = 1;
     TurntableInspectionOptions inspection;
@@ -38,6 +38,12 @@ Action RegisterTurntable(CLI::App& app) {
                  "with --simulate: n x n light samples averaged per pixel (1: the pixel centre), so faces mix at edges")
       ->capture_default_str();
   app.add_option("--blur", o->blur, "with --simulate: optical blur, Gaussian sigma in pixels")->capture_default_str();
+  app.add_option("--shininess-variation", o->shininess_variation,
+                 "with --simulate: relative amplitude of the roughness's smooth change over the part (specular exponent)")
+      ->capture_default_str();
+  app.add_option("--edge-radius", o->edge_radius,
+                 "with --simulate: convex edges shaded as rounded with this radius, mm (0: sharp)")
+      ->capture_default_str();
   app.add_option("--border-px", o->inspection.tracking.border_px,
                  "a grid point's cell takes only pixels this far inside its own surface in the rendered part (0: the "
                  "paper's whole cell)")
@@ -75,6 +81,8 @@ Action RegisterTurntable(CLI::App& app) {
     simulation.station.noise_sigma = o->noise;
     simulation.station.pixel_samples = o->pixel_samples;
     simulation.station.blur_sigma_px = o->blur;
+    simulation.station.shininess_variation = o->shininess_variation;
+    simulation.station.edge_radius_mm = o->edge_radius;
     simulation.calibration_step_deg = o->calibration_step;
     simulation.seed = o->seed;
     simulation.Check();

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <limits>
 #include <numbers>
 #include <vector>
@@ -159,6 +160,10 @@ void TurntableStationOptions::Check() const {
   }
   if (pixel_samples < 1 || pixel_samples > 8) throw InputError("<options>", "pixel_samples", "expected 1..8");
   if (!(blur_sigma_px >= 0 && blur_sigma_px <= 10)) throw InputError("<options>", "blur_sigma_px", "expected 0..10 px");
+  if (!(shininess_variation >= 0 && shininess_variation <= 0.9)) {
+    throw InputError("<options>", "shininess_variation", "expected 0..0.9");
+  }
+  if (!(edge_radius_mm >= 0 && edge_radius_mm <= 5)) throw InputError("<options>", "edge_radius_mm", "expected 0..5 mm");
   lighting.Check();
 }
 
@@ -202,15 +207,90 @@ TurntableStation::TurntableStation(std::shared_ptr<const Mesh> part, const Rigid
   p.material = options_.part_material;
   scene.parts.push_back(p);
   raycaster_ = std::make_unique<Raycaster>(scene);
-  // A few smooth waves of colour over the part (wavelengths 6..20 mm).
-  Random random = Random::Stream(options_.seed, 0xC010);
-  for (int i = 0; i < 4; ++i) {
-    Eigen::Vector3d direction(random.Normal(), random.Normal(), random.Normal());
-    direction.normalize();
-    const double wavelength = random.Uniform(6.0, 20.0);
-    const Eigen::Vector3d k = direction * (2 * std::numbers::pi / wavelength);
-    colour_waves_.emplace_back(k.x(), k.y(), k.z(), random.Uniform(0, 2 * std::numbers::pi));
+  // A few smooth waves of colour over the part (wavelengths 6..20 mm), and others of
+  // roughness.
+  const auto waves = [&](std::uint64_t stream) {
+    Random random = Random::Stream(options_.seed, stream);
+    std::vector<Eigen::Vector4d> out;
+    for (int i = 0; i < 4; ++i) {
+      Eigen::Vector3d direction(random.Normal(), random.Normal(), random.Normal());
+      direction.normalize();
+      const double wavelength = random.Uniform(6.0, 20.0);
+      const Eigen::Vector3d k = direction * (2 * std::numbers::pi / wavelength);
+      out.emplace_back(k.x(), k.y(), k.z(), random.Uniform(0, 2 * std::numbers::pi));
+    }
+    return out;
+  };
+  colour_waves_ = waves(0xC010);
+  roughness_waves_ = waves(0x5106);
+  if (options_.edge_radius_mm > 0) {
+    // The convex creases: edges shared by two triangles whose normals differ by more than
+    // 20 degrees, the second triangle's third corner behind the first one's plane.
+    std::map<std::pair<std::uint32_t, std::uint32_t>, std::vector<std::size_t>> users;
+    const auto& triangles = part_->triangles();
+    for (std::size_t t = 0; t < triangles.size(); ++t) {
+      for (int e = 0; e < 3; ++e) {
+        const std::uint32_t u = triangles[t][e], w = triangles[t][(e + 1) % 3];
+        users[{std::min(u, w), std::max(u, w)}].push_back(t);
+      }
+    }
+    const auto& vertices = part_->vertices();
+    const auto& normals = part_->face_normals();
+    for (const auto& [edge, faces] : users) {
+      if (faces.size() != 2) continue;
+      const Eigen::Vector3d n1 = normals[faces[0]].cast<double>(), n2 = normals[faces[1]].cast<double>();
+      const double angle = std::acos(std::clamp(n1.dot(n2), -1.0, 1.0));
+      if (angle < 20 * kDegToRad || angle > 170 * kDegToRad) continue;
+      const Eigen::Vector3d a = vertices[edge.first].cast<double>(), b = vertices[edge.second].cast<double>();
+      Eigen::Vector3d third = a;
+      for (int c = 0; c < 3; ++c) {
+        const std::uint32_t v = triangles[faces[1]][c];
+        if (v != edge.first && v != edge.second) third = vertices[v].cast<double>();
+      }
+      if (n1.dot(third - a) >= 0) continue;  // concave
+      rounded_edges_.push_back({a, b, n1, n2, angle, options_.edge_radius_mm * std::tan(0.5 * angle)});
+    }
   }
+}
+
+Eigen::Vector3d TurntableStation::ShadingNormal(const Eigen::Vector3d& point_in_part,
+                                                const Eigen::Vector3d& face_normal) const {
+  Eigen::Vector3d normal = face_normal;  // not normalised until the edges are done
+  for (const RoundedEdge& edge : rounded_edges_) {
+    // The edge's face this point lies on, and the other one.
+    const bool first = face_normal.dot(edge.normal_1) > 0.999;
+    if (!first && face_normal.dot(edge.normal_2) <= 0.999) continue;
+    if (std::abs(face_normal.dot(point_in_part - edge.a)) > 1e-3) continue;  // another face in the plane
+    const Eigen::Vector3d along = (edge.b - edge.a).normalized();
+    const double s = along.dot(point_in_part - edge.a);
+    if (s < 0 || s > (edge.b - edge.a).norm()) continue;
+    const double d = (point_in_part - edge.a - s * along).norm();  // in the face, to the crease
+    if (d >= edge.extent_mm) continue;
+    // On the fillet's half over this face, the arc from the tangent point (extent from the
+    // crease) turns the normal by asin(offset / r), up to half the dihedral angle.
+    const double turn = std::min(0.5 * edge.angle, std::asin(std::min(1.0, (edge.extent_mm - d) / options_.edge_radius_mm)));
+    // Towards the other face by that angle; at a corner the two edges' slopes add.
+    const Eigen::Vector3d other = first ? edge.normal_2 : edge.normal_1;
+    const Eigen::Vector3d towards = (other - other.dot(face_normal) * face_normal).normalized();
+    normal += std::tan(turn) * towards;
+  }
+  normal.normalize();
+  for (const TurntableDefect& defect : defects_) {
+    if (defect.PerturbNormal(point_in_part, &normal)) break;
+  }
+  return normal.normalized();
+}
+
+Shader::SurfaceMaterial TurntableStation::MaterialAt(const Eigen::Vector3d& point_in_part) const {
+  Shader::SurfaceMaterial material = Shader::ToSurfaceMaterial(options_.part_material);
+  material.albedo = static_cast<float>(Albedo(point_in_part));
+  if (options_.shininess_variation > 0) {
+    double wave = 0;
+    for (const Eigen::Vector4d& w : roughness_waves_) wave += std::sin(w.head<3>().dot(point_in_part) + w[3]);
+    wave /= static_cast<double>(roughness_waves_.size());
+    material.shininess = static_cast<float>(material.shininess * (1.0 + options_.shininess_variation * wave));
+  }
+  return material;
 }
 
 int TurntableStation::frame_count() const {
@@ -274,12 +354,9 @@ cv::Mat TurntableStation::Image(int frame) const {
             ray.origin + ray.direction * ((depth - ray.origin.z()) / ray.direction.z());
         const Eigen::Vector3d point_in_part = part_from_cam * point_in_cam;
         const cv::Vec3f& nv = buffers.normal.at<cv::Vec3f>(v, u);
-        Eigen::Vector3d normal_in_part = part_from_cam_rotation * Eigen::Vector3d(nv[0], nv[1], nv[2]);
-        for (const TurntableDefect& defect : defects_) {
-          if (defect.PerturbNormal(point_in_part, &normal_in_part)) break;
-        }
-        Shader::SurfaceMaterial material = Shader::ToSurfaceMaterial(options_.part_material);
-        material.albedo = static_cast<float>(Albedo(point_in_part));
+        const Eigen::Vector3d normal_in_part =
+            ShadingNormal(point_in_part, (part_from_cam_rotation * Eigen::Vector3d(nv[0], nv[1], nv[2])).normalized());
+        const Shader::SurfaceMaterial material = MaterialAt(point_in_part);
         const Eigen::Vector3f normal_in_cam =
             (cam_from_part.rotation() * normal_in_part).normalized().cast<float>();
         value = shader.Shade(material, normal_in_cam, to_eye, nullptr);

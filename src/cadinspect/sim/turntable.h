@@ -90,6 +90,14 @@ struct TurntableStationOptions {
   // mix in the pixels along an edge as a real sensor mixes them (issue 21).
   int pixel_samples = 1;
   double blur_sigma_px = 0;        // optical blur: a Gaussian of this sigma before the noise
+  // Roughness varying over a face (issue 21): the specular exponent changed smoothly over
+  // the part by this relative amplitude (waves of 6..20 mm, as the colour's), so that the
+  // glint's height and width change across a face. 0..0.9.
+  double shininess_variation = 0;
+  // Rounded (broken) convex edges: the shading normal near a convex crease of the mesh
+  // tilts as on a fillet of this radius, about the crease, towards the next face (the
+  // outline stays the mesh's: a fillet drawn by its normals, as a normal map). 0: sharp.
+  double edge_radius_mm = 0;
   std::uint64_t seed = 1;          // noise and colour pattern
 
   // A coaxial (ring) light, one light from straight above and one from 15 degrees off the
@@ -134,8 +142,20 @@ class TurntableStation {
   // The board on the (empty) table at `angle_deg`, 8-bit grey, anti-aliased.
   cv::Mat BoardImage(const TurntableBoard& board, double angle_deg) const;
 
+  // What the shading sees at a point of a face (part frame): the normal, bent by the
+  // rounded edges and then by a defect there, and the material with the part's colour and
+  // roughness changes. face_normal: the face's unit normal.
+  Eigen::Vector3d ShadingNormal(const Eigen::Vector3d& point_in_part, const Eigen::Vector3d& face_normal) const;
+  Shader::SurfaceMaterial MaterialAt(const Eigen::Vector3d& point_in_part) const;
+
  private:
   double Albedo(const Eigen::Vector3d& point_in_part) const;
+  // A convex crease of the part: the segment a-b, the normals of its two faces, its
+  // dihedral angle and the fillet's extent on each face (edge_radius * tan(angle / 2)).
+  struct RoundedEdge {
+    Eigen::Vector3d a, b, normal_1, normal_2;
+    double angle = 0, extent_mm = 0;
+  };
 
   std::shared_ptr<const Mesh> part_;
   Rigid3 table_from_part_;
@@ -145,6 +165,8 @@ class TurntableStation {
   Rigid3 cam_from_table_;
   std::unique_ptr<Raycaster> raycaster_;  // the part alone, world = part frame
   std::vector<Eigen::Vector4d> colour_waves_;  // (kx, ky, kz, phase) per wave, part frame
+  std::vector<Eigen::Vector4d> roughness_waves_;
+  std::vector<RoundedEdge> rounded_edges_;  // empty unless edge_radius_mm > 0
 };
 
 }  // namespace cadinspect

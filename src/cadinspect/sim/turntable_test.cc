@@ -200,10 +200,86 @@ TEST(TurntableStationTest, PixelAreaAndBlurMixTheFacesAtEdgesOnly) {
   EXPECT_EQ(cv::norm(a, TurntableStation(part, Rigid3::Identity(), {}, same).Image(3), cv::NORM_INF), 0.0);
 }
 
+// Rounded convex edges (issue 21): the normal turns as on a fillet of radius r, over r *
+// tan(90 / 2) = r of each face of a right-angled crease, and not at concave creases.
+TEST(TurntableStationTest, RoundedEdgesTurnTheNormalAsAFillet) {
+  auto part = std::make_shared<const Mesh>(MakeTurntablePart());
+  TurntableStationOptions options = Quiet();
+  options.edge_radius_mm = 0.5;
+  const TurntableStation station(part, Rigid3::Identity(), {}, options);
+  const Eigen::Vector3d up = Eigen::Vector3d::UnitZ(), plus_x = Eigen::Vector3d::UnitX();
+  const auto expect_near = [](const Eigen::Vector3d& got, const Eigen::Vector3d& want, const char* where) {
+    EXPECT_LT((got - want.normalized()).norm(), 1e-9) << where << ": " << got.transpose();
+  };
+  const double c30 = std::cos(30 * kDeg), s30 = std::sin(30 * kDeg), s45 = std::sqrt(0.5);
+  // The step top (z = 14) along its convex edge with the -x end face (x = -15).
+  expect_near(station.ShadingNormal({-15 + 0.6, 0, 14}, up), up, "beyond the fillet");
+  expect_near(station.ShadingNormal({-15 + 0.25, 0, 14}, up), {-s30, 0, c30}, "asin(0.25 / 0.5) = 30 deg");
+  expect_near(station.ShadingNormal({-15 + 0.05, 0, 14}, up), {-s45, 0, s45}, "half the dihedral at most");
+  // The riser (x = -1) below its convex edge with the step top: turned up.
+  expect_near(station.ShadingNormal({-1, 0, 14 - 0.25}, plus_x), {c30, 0, s30}, "riser");
+  // The base top's concave crease with the riser stays sharp.
+  expect_near(station.ShadingNormal({-1 + 0.1, 0, 8}, up), up, "concave");
+  // A corner of the step top: both edges turn it, as much towards -x as towards -y.
+  const Eigen::Vector3d corner = station.ShadingNormal({-15 + 0.25, -9 + 0.25, 14}, up);
+  EXPECT_NEAR(corner.x(), corner.y(), 1e-9);
+  EXPECT_LT(corner.x(), -0.4);
+  EXPECT_NEAR(corner.norm(), 1.0, 1e-12);
+  // Sharp edges by default.
+  const TurntableStation sharp(part, Rigid3::Identity(), {}, Quiet());
+  expect_near(sharp.ShadingNormal({-15 + 0.05, 0, 14}, up), up, "sharp");
+  // In the image, the rounding shows only near the edges: where the sharp image has no
+  // edge within 4 px (0.3 mm at 12 px/mm and a pixel), the two agree.
+  options.edge_radius_mm = 0.25;
+  const cv::Mat a = sharp.Image(3);
+  const cv::Mat b = TurntableStation(part, Rigid3::Identity(), {}, options).Image(3);
+  cv::Mat low, high, diff;
+  cv::erode(a, low, cv::Mat::ones(9, 9, CV_8U));
+  cv::dilate(a, high, cv::Mat::ones(9, 9, CV_8U));
+  const cv::Mat flat = (high - low) <= 1;
+  ASSERT_GT(cv::countNonZero(flat), 100000);
+  cv::absdiff(a, b, diff);
+  double max_flat = 0;
+  cv::minMaxLoc(diff, nullptr, &max_flat, nullptr, nullptr, flat);
+  EXPECT_LE(max_flat, 1);
+  EXPECT_GT(cv::countNonZero(diff > 10), 100);  // the edges catch the light
+}
+
+// Roughness varying over the part (issue 21): the specular exponent changes smoothly by up
+// to the option's amplitude, and nothing else does.
+TEST(TurntableStationTest, RoughnessVariesSmoothlyOverThePart) {
+  auto part = std::make_shared<const Mesh>(MakeTurntablePart());
+  TurntableStationOptions options = Quiet();
+  options.shininess_variation = 0.3;
+  const TurntableStation varied(part, Rigid3::Identity(), {}, options);
+  const TurntableStation plain(part, Rigid3::Identity(), {}, Quiet());
+  const double s0 = Shader::ToSurfaceMaterial(options.part_material).shininess;
+  double lowest = 1e9, highest = 0, steepest = 0;
+  for (double x = -14.5; x <= 14.5; x += 0.5) {
+    for (double y = -8.5; y <= 8.5; y += 0.5) {
+      const Eigen::Vector3d p(x, y, 8), q(x + 0.1, y, 8);
+      const Shader::SurfaceMaterial m = varied.MaterialAt(p), plain_m = plain.MaterialAt(p);
+      EXPECT_EQ(plain_m.shininess, static_cast<float>(s0));
+      EXPECT_EQ(m.albedo, plain_m.albedo);
+      EXPECT_EQ(m.specular, plain_m.specular);
+      lowest = std::min<double>(lowest, m.shininess);
+      highest = std::max<double>(highest, m.shininess);
+      steepest = std::max<double>(steepest, std::abs(varied.MaterialAt(q).shininess - m.shininess));
+    }
+  }
+  EXPECT_GE(lowest, 0.7 * s0 - 1e-3);
+  EXPECT_LE(highest, 1.3 * s0 + 1e-3);
+  EXPECT_GT(highest - lowest, 0.1 * s0);
+  // Waves of 6 mm at the shortest: 0.1 mm changes it by at most 0.3 * 2 pi * 0.1 / 6.
+  EXPECT_LT(steepest, 0.3 * 2 * std::numbers::pi * 0.1 / 6 * s0 + 1e-3);
+}
+
 TEST(TurntableStationTest, BadOptionsNameTheField) {
   for (auto [field, bad] : std::vector<std::pair<std::string, std::function<void(TurntableStationOptions*)>>>{
            {"pixel_samples", [](TurntableStationOptions* o) { o->pixel_samples = 0; }},
-           {"blur_sigma_px", [](TurntableStationOptions* o) { o->blur_sigma_px = -1; }}}) {
+           {"blur_sigma_px", [](TurntableStationOptions* o) { o->blur_sigma_px = -1; }},
+           {"shininess_variation", [](TurntableStationOptions* o) { o->shininess_variation = 1.0; }},
+           {"edge_radius_mm", [](TurntableStationOptions* o) { o->edge_radius_mm = std::nan(""); }}}) {
     TurntableStationOptions o;
     bad(&o);
     try {
