@@ -58,6 +58,10 @@ Action RegisterTurntable(CLI::App& app) {
   app.add_option("--sigma", o->inspection.discrimination.sigma_frames, "Gaussian smoothing along the turn, frames (eq. 4)")
       ->capture_default_str();
   app.add_option("--spacing", o->inspection.grid.spacing_mm, "grid point spacing on the surfaces, mm")->capture_default_str();
+  app.add_option("--edge-break", o->inspection.edge_break_mm,
+                 "the part's edges are rounded or chamfered this far into each face (the drawing's edge break), mm; "
+                 "grid points keep this much further from the edges (0: the CAD's sharp edges)")
+      ->capture_default_str();
   app.add_option("--min-defect-points", o->inspection.min_defect_points, "smaller clusters of abnormal points are no defect")
       ->capture_default_str();
   app.add_option("--defect-peak-lambdas", o->inspection.defect_peak_lambdas,

@@ -111,6 +111,7 @@ void TurntableInspectionOptions::Check() const {
     throw InputError("<options>", "min_window_fraction", "expected 0 < fraction <= 1");
   }
   if (min_defect_points < 1) throw InputError("<options>", "min_defect_points", "expected >= 1");
+  if (!(edge_break_mm >= 0 && edge_break_mm <= 10)) throw InputError("<options>", "edge_break_mm", "expected 0..10 mm");
   if (!(defect_peak_lambdas >= 1 && std::isfinite(defect_peak_lambdas))) {
     throw InputError("<options>", "defect_peak_lambdas", "expected a number >= 1 (1: every cluster is a defect)");
   }
@@ -189,7 +190,9 @@ TurntableInspectionResult InspectTurntable(const TurntableSequence& sequence,
     result.message = "part pose not found: " + result.pose.why;
     return result;
   }
-  result.grid = MakeSurfaceGrid(*sequence.part, options.grid);
+  SurfaceGridOptions grid_options = options.grid;
+  grid_options.edge_margin_mm += options.edge_break_mm;
+  result.grid = MakeSurfaceGrid(*sequence.part, grid_options);
   result.seconds.grid = stage.Lap();
   // Tracking, one frame at a time.
   const int frames = static_cast<int>(sequence.frames.size());

@@ -48,6 +48,11 @@ struct TurntableInspectionOptions {
   // part with bright tops and dark sides between its faces.
   bool threshold_from_border = true;
   SurfaceGridOptions grid = FullCellMargin();  // 0.6 mm points, a spacing from the edges
+  // The part's edge break (a drawing's "break sharp edges" note; issue 21): real edges are
+  // rounded or chamfered this far into each face, while the CAD's are sharp. A rounded
+  // edge glints at nearly every angle, and blur carries its light into the next cells; the
+  // grid keeps its points this much further from the edges. 0: the CAD's sharp edges.
+  double edge_break_mm = 0;
   TrackingOptions tracking;
   DiscriminationOptions discrimination;
   double min_window_fraction = 0.5;  // a surface's window (see above), (0, 1]

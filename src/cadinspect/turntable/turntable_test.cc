@@ -134,6 +134,45 @@ TEST(TurntableInspectionTest, BlenderSequencesEveryDefectNoFalseOne) {
   EXPECT_GE(paper_rule_false, 1);
 }
 
+// Issue 21, on our own station: what the Blender sequences showed it lacked (pixels that
+// integrate their area, blur, roughness varying over a face) and rounded edges. The edge
+// break keeps the grid off the rounded edges' glints, and the defect rule (a peak of 4
+// lambdas) off the roughness's smooth changes; the paper's cell and rule are not enough.
+TEST(TurntableInspectionTest, RoundedEdgesAndVariedRoughness) {
+  TempDir dir;
+  TurntableSimulationOptions options = Coarse(5);
+  options.station.pixel_samples = 2;
+  options.station.blur_sigma_px = 0.7;
+  options.station.shininess_variation = 0.3;
+  options.station.edge_radius_mm = 0.3;
+  const std::filesystem::path folder = dir.path() / "scratches";
+  SimulateTurntableSequence(folder, "scratches", options);
+  const TurntableSequence sequence = ReadTurntableSequence(folder);
+  const std::optional<TurntableTruth> truth = ReadTurntableTruth(folder);
+  ASSERT_TRUE(truth.has_value());
+  TurntableInspectionOptions ours;
+  ours.edge_break_mm = 0.3;
+  const TurntableInspectionResult result = InspectTurntable(sequence, ours);
+  ASSERT_TRUE(result.ok) << result.message;
+  const TurntableEvaluation e = EvaluateTurntable(result, sequence, *truth, ours);
+  ASSERT_EQ(e.defects.size(), 2u);
+  for (const TurntableDefectScore& d : e.defects) EXPECT_GE(d.recall, 0.9) << d.name;
+  EXPECT_EQ(e.false_defects, 0);
+  // Without the edge break, or with the paper's rule, false defects appear.
+  TurntableInspectionOptions sharp = ours, paper = ours;
+  sharp.edge_break_mm = 0;
+  paper.defect_peak_lambdas = 1;
+  const TurntableInspectionResult sharp_result = InspectTurntable(sequence, sharp);
+  const TurntableInspectionResult paper_result = InspectTurntable(sequence, paper);
+  ASSERT_TRUE(sharp_result.ok && paper_result.ok);
+  const int sharp_false = EvaluateTurntable(sharp_result, sequence, *truth, sharp).false_defects;
+  const int paper_false = EvaluateTurntable(paper_result, sequence, *truth, paper).false_defects;
+  std::cout << "rounded edges, varied roughness: false defects " << e.false_defects << "; without the edge break "
+            << sharp_false << "; with the paper's rule " << paper_false << "\n";
+  EXPECT_GE(sharp_false, 1);
+  EXPECT_GE(paper_false, 1);
+}
+
 TEST(TurntableSequenceTest, BadFoldersNameTheFileAndKey) {
   TempDir dir;
   EXPECT_THROW(ReadTurntableSequence(dir.path()), InputError);  // no turntable.json
@@ -182,6 +221,7 @@ TEST(TurntableInspectionTest, BadOptionsNameTheField) {
   testing::ExpectInputErrorKey(with([](auto& o) { o.defect_peak_lambdas = 0.5; }), "defect_peak_lambdas");
   testing::ExpectInputErrorKey(with([](auto& o) { o.defect_peak_lambdas = std::nan(""); }), "defect_peak_lambdas");
   testing::ExpectInputErrorKey(with([](auto& o) { o.min_defect_points = 0; }), "min_defect_points");
+  testing::ExpectInputErrorKey(with([](auto& o) { o.edge_break_mm = -0.1; }), "edge_break_mm");
   testing::ExpectInputErrorKey(with([](auto& o) { o.min_window_fraction = 0; }), "min_window_fraction");
   testing::ExpectInputErrorKey(with([](auto& o) { o.lambda_factors = {1.0, -2.0}; }), "lambda_factors");
 }
