@@ -310,7 +310,9 @@ TEST(Tracking, BorderBandKeepsTheNextFacesLightOut) {
   // The top's own points keep the top's value.
   for (int p = grid.surfaces[top].first_point; p < grid.surfaces[top].first_point + grid.surfaces[top].point_count; ++p) {
     const float b = with_band.transitions().at<float>(p, 0);
-    if (std::isfinite(b)) EXPECT_NEAR(b, 200, 1) << p;
+    if (std::isfinite(b)) {
+      EXPECT_NEAR(b, 200, 1) << p;
+    }
   }
 }
 

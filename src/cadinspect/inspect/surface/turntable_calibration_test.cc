@@ -90,7 +90,7 @@ TEST_F(TurntableCalibrationTest, RecoversCameraAxisAndTable) {
                                       .rotation();
     const Eigen::Matrix3d estimate = result.calibration.cam_from_board[v].rotation();
     double best = AngleDeg(estimate, truth);
-    for (const Eigen::Vector3d& axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()}) {
+    for (const Eigen::Vector3d axis : {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY(), Eigen::Vector3d::UnitZ()}) {
       best = std::min(best, AngleDeg(estimate, truth * Eigen::AngleAxisd(std::numbers::pi, axis).matrix()));
     }
     worst_view_deg = std::max(worst_view_deg, best);
