@@ -97,6 +97,11 @@ Action RegisterTrack(CLI::App& app) {
                  "share of the outline supported beyond chance below which a frame is lost")->capture_default_str();
   app.add_option("--lost-median-px", o->handheld.tracker.max_median_px,
                  "median edge distance above which a frame is lost, px")->capture_default_str();
+  app.add_option("--recovery-after", o->handheld.tracker.recovery_after_lost,
+                 "lost frames in a row after which the tracker also restarts from the viewpoints (plan or candidates)")
+      ->capture_default_str();
+  app.add_option("--recovery-tries", o->handheld.tracker.recovery_poses_per_frame,
+                 "viewpoints tried per lost frame, in turn")->capture_default_str();
   app.add_option("--reached-mm", o->handheld.guidance.reached_mm,
                  "guidance: a viewpoint counts as visited within this distance ...")->capture_default_str();
   app.add_option("--reached-deg", o->handheld.guidance.reached_deg, "... and this turn")->capture_default_str();

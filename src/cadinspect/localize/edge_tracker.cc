@@ -31,6 +31,8 @@ void TrackerOptions::Check() const {
     throw InputError("<options>", "recovery_pyramid_levels", "expected 1..6");
   if (!(min_inlier_share >= 0 && min_inlier_share <= 1)) throw InputError("<options>", "min_inlier_share", "expected 0..1");
   if (!(max_median_px > 0)) throw InputError("<options>", "max_median_px", "expected > 0 px");
+  if (recovery_after_lost < 1) throw InputError("<options>", "recovery_after_lost", "expected >= 1 frame");
+  if (recovery_poses_per_frame < 1) throw InputError("<options>", "recovery_poses_per_frame", "expected >= 1");
   if (max_points < 0) throw InputError("<options>", "max_points", "expected >= 0");
   if (point_redetect_frames < 1) throw InputError("<options>", "point_redetect_frames", "expected >= 1");
   if (!(point_apart_px >= 0)) throw InputError("<options>", "point_apart_px", "expected >= 0 px");
@@ -191,6 +193,20 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
       }
     }
   }
+  // Lost for a while: restart from the recovery poses too, a few per frame in turn.
+  if (lost_ && lost_run_ >= options_.recovery_after_lost && !recovery_poses_.empty() && !passes(best)) {
+    const std::size_t tries =
+        std::min(recovery_poses_.size(), static_cast<std::size_t>(options_.recovery_poses_per_frame));
+    for (std::size_t t = 0; t < tries; ++t) {
+      const std::size_t k = next_recovery_++ % recovery_poses_.size();
+      Attempt other = attempt(recovery_poses_[k]);
+      if (passes(other) && (!passes(best) || other.quality > best.quality)) {
+        best = std::move(other);
+        predicted = recovery_poses_[k];
+        frame.prediction = "recovery pose " + std::to_string(k);
+      }
+    }
+  }
   const PoseRefinementResult& result = best.result;
   frame.edgelets = result.edgelets;
   frame.median_px = result.final_median_px;
@@ -212,6 +228,7 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
     frame.cam_from_world = predicted;
     frame.state = TrackState::kLost;
     lost_ = true;
+    ++lost_run_;
     previous_.release();
     previous_pyramid_.clear();
     tracks_ = {};
@@ -241,6 +258,7 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   last_ = result.cam_from_world;
   good_ = restart ? 1 : good_ + 1;
   lost_ = false;
+  lost_run_ = 0;
   return frame;
 }
 

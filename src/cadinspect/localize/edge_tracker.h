@@ -6,7 +6,10 @@
 // fine over an edge pyramid). A frame whose refinement fails, or ends with too few
 // inliers or too large a residual, is "lost": its pose is the prediction, the velocity
 // is dropped, and the next frames are refined from the last good pose with a deeper
-// pyramid until one is tracked again.
+// pyramid until one is tracked again. After `recovery_after_lost` lost frames in a row,
+// the refinement also starts from the recovery poses (SetRecoveryPoses: the planned
+// viewpoints, where guidance sends the operator), a few per frame in turn, and the
+// best of those that pass the lost tests takes the frame.
 #pragma once
 
 #include <Eigen/Core>
@@ -49,6 +52,8 @@ struct TrackerOptions {
   // inlier share alone follows the robust scale, and a pose locked on wrong edges keeps it.
   double min_support_share = 0.25;
   double max_median_px = 3.0;           // final median edge distance above this: lost
+  int recovery_after_lost = 2;          // lost frames in a row before the recovery poses are tried
+  int recovery_poses_per_frame = 4;     // recovery poses tried per lost frame, in turn
   int quality_max_edgelets = 1500;      // the quality is counted on at most this many visible edgelets, evenly thinned (0: all)
   EvidenceOptions evidence;
   ViewEdgeletOptions view_edgelets;
@@ -63,7 +68,7 @@ std::string ToString(TrackState state);  // "tracked", "lost"
 
 struct TrackedFrame {
   int index = 0;
-  std::string prediction;      // "constant velocity", "last pose" or "points (N inliers)"
+  std::string prediction;      // "constant velocity", "last pose", "points (N inliers)" or "recovery pose K"
   Rigid3 cam_from_world;       // refined when tracked; the prediction when lost
   TrackState state = TrackState::kLost;
   double quality = 0;          // share of the visible outline supported beyond chance (0..1)
@@ -87,6 +92,8 @@ class EdgeTracker {
   ~EdgeTracker();
   // The pose of the next frame (8-bit grey, the camera's size).
   TrackedFrame Track(const cv::Mat& grey, int index);
+  // Camera poses to restart from when lost (see above); none by default.
+  void SetRecoveryPoses(std::vector<Rigid3> cam_from_world) { recovery_poses_ = std::move(cam_from_world); }
   // The visible edgelets of every part at the last frame's refined pose (the ones its
   // quality was counted on); empty when that frame's refinement failed.
   const std::vector<OutlinePoint>& outline() const { return outline_; }
@@ -116,6 +123,9 @@ class EdgeTracker {
   PointTracks DetectPoints() const;  // corners of `previous_` on the CAD's surface at `last_`
 
   bool lost_ = false;
+  int lost_run_ = 0;                   // lost frames in a row
+  std::vector<Rigid3> recovery_poses_;
+  std::size_t next_recovery_ = 0;      // the recovery pose to try next
   cv::Mat previous_;
   std::vector<cv::Mat> previous_pyramid_;  // Lucas-Kanade's pyramid of previous_ (empty: build it)
   int point_level_ = 0;        // the points' pyramid level (from the camera's width)

@@ -11,6 +11,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <iostream>
 
 #include "cadinspect/io/sequence.h"
 #include "cadinspect/sim/sample_models.h"
@@ -101,6 +102,89 @@ TEST(EdgeTrackerTest, PointsBetweenFramesCarryItThroughFastMotion) {
   EXPECT_LE(with_points, 3.0);
   const double motion_only = worst_error(false, &lost, &from_points);
   EXPECT_GT(motion_only, 2 * with_points) << "the motion's prediction alone was as good: the test shows nothing";
+}
+
+// A cut (the camera 60 degrees further round from one frame to the next, as when the
+// operator pauses the video and films on from elsewhere): the last good pose is too far
+// for the refinement, and the tracker stays lost. With the planned viewpoints as recovery
+// poses (one of them a few millimetres and degrees from where the camera now is), it
+// restarts from them and follows the camera again.
+TEST(EdgeTrackerTest, AfterACutItRecoversFromTheRecoveryPoses) {
+  SampleAssemblyOptions sample;
+  sample.elements = 5;
+  const Assembly nominal = MakeSampleAssembly(sample);
+  const TrueScene scene = MakeTrueScene(nominal, {});
+  const Camera camera = Camera::Pinhole(640, 480, 800, 800, 319.5, 239.5);
+  HandheldPathOptions first, second;
+  first.frames = 15;
+  second.frames = 25;
+  second.azimuth_deg = first.azimuth_deg + 60;
+  second.seed = 2;
+  const SimulatedSequence a = SimulateSequence(nominal, scene, camera, first, {});
+  const SimulatedSequence b = SimulateSequence(nominal, scene, camera, second, {});
+  std::vector<cv::Mat> frames = a.frames;
+  std::vector<Rigid3> truth = a.cam_from_world;
+  frames.insert(frames.end(), b.frames.begin(), b.frames.end());
+  truth.insert(truth.end(), b.cam_from_world.begin(), b.cam_from_world.end());
+  const int cut = first.frames;
+  // Planned viewpoints: near where the camera is after the cut, and elsewhere.
+  const Rigid3 near_b = Rigid3::Translation(Eigen::Vector3d(3, -2, 4)) *
+                        Rigid3::AxisAngle(Eigen::Vector3d(1, 1, 0).normalized(), 2 * testing::kDeg) *
+                        b.cam_from_world[0];
+  HandheldPathOptions elsewhere = first;
+  elsewhere.frames = 2;
+  std::vector<Rigid3> viewpoints;
+  for (double azimuth : {140.0, 200.0, 260.0}) {
+    elsewhere.azimuth_deg = azimuth;
+    viewpoints.push_back(SimulateSequence(nominal, scene, camera, elsewhere, {}).cam_from_world[0]);
+  }
+  viewpoints.insert(viewpoints.begin() + 2, near_b);
+  auto run = [&](bool recover, std::vector<TrackedFrame>* out) {
+    EdgeTracker tracker(nominal, camera, a.cam_from_world[0]);
+    if (recover) tracker.SetRecoveryPoses(viewpoints);
+    for (std::size_t k = 0; k < frames.size(); ++k) out->push_back(tracker.Track(frames[k], static_cast<int>(k)));
+  };
+  auto error = [&](const std::vector<TrackedFrame>& run_frames, int k) {
+    return ReprojectionErrorPx(nominal, camera, run_frames[static_cast<std::size_t>(k)].cam_from_world,
+                               truth[static_cast<std::size_t>(k)]);
+  };
+  std::vector<TrackedFrame> plain, recovered;
+  run(false, &plain);
+  run(true, &recovered);
+  const int total = static_cast<int>(frames.size());
+  // Before the cut both follow the camera.
+  for (int k = 0; k < cut; ++k) {
+    EXPECT_EQ(recovered[static_cast<std::size_t>(k)].state, TrackState::kTracked) << k;
+    EXPECT_LE(error(recovered, k), 1.0) << k;
+  }
+  // Without recovery poses, no frame after the cut is tracked near the camera.
+  int plain_near = 0;
+  for (int k = cut; k < total; ++k) plain_near += plain[static_cast<std::size_t>(k)].state == TrackState::kTracked && error(plain, k) < 3;
+  EXPECT_EQ(plain_near, 0);
+  // With them: lost at the cut, then restarted within a few frames and followed.
+  EXPECT_EQ(recovered[static_cast<std::size_t>(cut)].state, TrackState::kLost);
+  int first_back = -1;
+  for (int k = cut; k < total && first_back < 0; ++k)
+    if (recovered[static_cast<std::size_t>(k)].state == TrackState::kTracked) first_back = k;
+  int plain_lost = 0;
+  for (int k = cut; k < total; ++k) plain_lost += plain[static_cast<std::size_t>(k)].state == TrackState::kLost;
+  std::cout << "after the cut at frame " << cut << ": without recovery poses " << plain_lost << " of " << total - cut
+            << " frames lost; with them tracked again from frame " << first_back << "\n";
+  ASSERT_GE(first_back, 0) << "never recovered";
+  EXPECT_LE(first_back, cut + 6);
+  EXPECT_EQ(recovered[static_cast<std::size_t>(first_back)].prediction.rfind("recovery pose", 0), 0u)
+      << recovered[static_cast<std::size_t>(first_back)].prediction;
+  for (int k = first_back; k < total; ++k) {
+    EXPECT_EQ(recovered[static_cast<std::size_t>(k)].state, TrackState::kTracked) << k;
+    EXPECT_LE(error(recovered, k), 1.5) << k;
+  }
+  // Options.
+  TrackerOptions bad;
+  bad.recovery_after_lost = 0;
+  testing::ExpectInputErrorKey([&] { bad.Check(); }, "recovery_after_lost");
+  bad = {};
+  bad.recovery_poses_per_frame = 0;
+  testing::ExpectInputErrorKey([&] { bad.Check(); }, "recovery_poses_per_frame");
 }
 
 }  // namespace

@@ -45,6 +45,10 @@ HandheldSession::HandheldSession(const Assembly& assembly, const Camera& camera,
       inspector_(assembly, options.inspection),
       guide_(std::move(viewpoints), options.guidance),
       centre_in_world_(assembly.WorldBoundingBox().center()) {
+  // Lost, the tracker restarts from the viewpoints too: guidance sends the operator there.
+  std::vector<Rigid3> recovery;
+  for (const GuideViewpoint& viewpoint : guide_.viewpoints()) recovery.push_back(viewpoint.cam_from_world);
+  tracker_.SetRecoveryPoses(std::move(recovery));
   for (int part : assembly_.InspectedPartIndices()) {
     ElementResult element;
     element.name = assembly_.parts[static_cast<std::size_t>(part)].name;
