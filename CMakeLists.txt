@@ -52,6 +52,13 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(CLI11 QUIET)
+# Aravis (GenICam cameras, issue 22): on when found; scripts/setup-deps.sh installs it.
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(ARAVIS IMPORTED_TARGET aravis-0.8)
+option(CADINSPECT_ARAVIS "Live GenICam cameras through Aravis (libaravis-dev)" ${ARAVIS_FOUND})
+if(CADINSPECT_ARAVIS AND NOT ARAVIS_FOUND)
+  message(FATAL_ERROR "CADINSPECT_ARAVIS is on but aravis-0.8 was not found (apt-get install libaravis-dev)")
+endif()
 # GLPK (ILP optimum of the view planner's set cover) ships no CMake package.
 find_path(GLPK_INCLUDE_DIR glpk.h REQUIRED)
 find_library(GLPK_LIBRARY glpk REQUIRED)

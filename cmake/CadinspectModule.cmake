@@ -1,11 +1,12 @@
-# cadinspect_module(<name> [FOLDER <path>] DEPS ...)
+# cadinspect_module(<name> [FOLDER <path>] DEPS ... [TEST_DEPS ...] [TEST_PROPERTIES ...])
 # One static library per module folder src/cadinspect/<name>/, named cadinspect_<name>,
 # built from the folder's *.cc files. Files ending in _test.cc form one GoogleTest
 # binary <name>_test registered with CTest; files ending in _fuzz.cc are libFuzzer
 # entry points built by fuzz/. DEPS are linked publicly: other modules (only those
-# above it in docs/ARCHITECTURE.md) and third-party targets.
+# above it in docs/ARCHITECTURE.md) and third-party targets. TEST_PROPERTIES are CTest
+# properties of every test of the binary (e.g. RESOURCE_LOCK for a shared port).
 function(cadinspect_module name)
-  cmake_parse_arguments(M "" "FOLDER" "DEPS;TEST_DEPS" ${ARGN})
+  cmake_parse_arguments(M "" "FOLDER" "DEPS;TEST_DEPS;TEST_PROPERTIES" ${ARGN})
   if(NOT M_FOLDER)
     set(M_FOLDER ${name})
   endif()
@@ -31,6 +32,6 @@ function(cadinspect_module name)
     target_link_libraries(${name}_test PRIVATE ${target} ${M_TEST_DEPS} cadinspect_testing
                                                GTest::gtest GTest::gtest_main)
     gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 120
-      PROPERTIES ENVIRONMENT "CADINSPECT_LOG_LEVEL=warn")
+      PROPERTIES ENVIRONMENT "CADINSPECT_LOG_LEVEL=warn" ${M_TEST_PROPERTIES})
   endif()
 endfunction()

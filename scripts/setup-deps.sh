@@ -15,6 +15,7 @@ packages=(
   libglpk-dev nlohmann-json3-dev libcli11-dev libspdlog-dev libfmt-dev libsqlite3-dev sqlite3
   libgtest-dev libgmock-dev libbenchmark-dev
   chromium  # tests only: report_chromium_test opens report.html headless (~120 MB download, ~410 MB installed)
+  libaravis-dev aravis-tools  # GenICam cameras; the tools' fake GigE Vision camera serves the camera tests
 )
 for arg in "$@"; do
   case "$arg" in

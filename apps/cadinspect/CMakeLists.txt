@@ -1,6 +1,6 @@
 file(GLOB app_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cc)
 add_executable(cadinspect ${app_sources})
-target_link_libraries(cadinspect PRIVATE cadinspect_sim cadinspect_inspect_assembly cadinspect_inspect_handheld cadinspect_eval cadinspect_report cadinspect_plan cadinspect_inspect_pores cadinspect_locate cadinspect_turntable cadinspect_lens)
+target_link_libraries(cadinspect PRIVATE cadinspect_sim cadinspect_acquire cadinspect_inspect_assembly cadinspect_inspect_handheld cadinspect_eval cadinspect_report cadinspect_plan cadinspect_inspect_pores cadinspect_locate cadinspect_turntable cadinspect_lens)
 target_compile_definitions(cadinspect PRIVATE CADINSPECT_VERSION="${PROJECT_VERSION}" CADINSPECT_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
 
 if(CADINSPECT_TESTS)

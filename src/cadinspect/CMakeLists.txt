@@ -18,6 +18,15 @@ cadinspect_module(camera DEPS cadinspect_geometry TEST_DEPS opencv_core opencv_i
 cadinspect_module(render DEPS cadinspect_camera embree TBB::tbb opencv_core opencv_imgproc)
 cadinspect_module(io DEPS cadinspect_render opencv_imgcodecs opencv_videoio opencv_imgproc)
 cadinspect_module(sim DEPS cadinspect_io)
+# Acquisition: recorded, rendered and live (Aravis) frame sources, and the capture of datasets.
+# Its tests and the CLI's camera test start Aravis's fake camera on 127.0.0.1:3956, one at a time.
+cadinspect_module(acquire DEPS cadinspect_sim cadinspect_io opencv_imgproc TEST_PROPERTIES RESOURCE_LOCK gige_loopback)
+if(CADINSPECT_ARAVIS)
+  target_link_libraries(cadinspect_acquire PRIVATE PkgConfig::ARAVIS)
+  target_compile_definitions(cadinspect_acquire PRIVATE CADINSPECT_HAVE_ARAVIS)
+  # glib's macros (TRUE, MIN, ...) stay out of the other sources' unity batches.
+  set_source_files_properties(${CMAKE_CURRENT_SOURCE_DIR}/acquire/aravis_camera.cc PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
+endif()
 cadinspect_module(compare DEPS cadinspect_render opencv_imgproc TEST_DEPS cadinspect_sim)
 cadinspect_module(plan DEPS cadinspect_compare cadinspect_io GLPK::glpk TBB::tbb TEST_DEPS cadinspect_sim)
 cadinspect_module(localize DEPS cadinspect_compare opencv_features2d opencv_calib3d opencv_video PCL::pcl TEST_DEPS cadinspect_sim)

@@ -1,0 +1,38 @@
+#include "cadinspect/acquire/frame_source.h"
+
+#include "cadinspect/util/check.h"
+#include "cadinspect/util/error.h"
+
+namespace cadinspect {
+
+RecordedFrameSource::RecordedFrameSource(const Sequence& sequence)
+    : reader_(sequence), id_("recorded:" + sequence.name), fps_(sequence.fps > 0 ? sequence.fps : 30.0) {}
+
+bool RecordedFrameSource::Next(AcquiredFrame* frame) {
+  int index = 0;
+  if (!reader_.Next(&frame->image, &index)) return false;
+  frame->index = delivered_++;
+  frame->timestamp_s = index / fps_;
+  frame->camera_id = id_;
+  return true;
+}
+
+RenderedFrameSource::RenderedFrameSource(std::function<cv::Mat(int)> render, int count, double fps, std::string id)
+    : render_(std::move(render)), count_(count), fps_(fps), id_(std::move(id)) {
+  CADINSPECT_CHECK(render_ && count_ >= 0 && fps_ > 0) << "a renderer, a count >= 0 and fps > 0";
+}
+
+bool RenderedFrameSource::Next(AcquiredFrame* frame) {
+  if (next_ >= count_) return false;
+  frame->image = render_(next_);
+  if (frame->image.empty() || frame->image.type() != CV_8UC1) {
+    throw InternalError("rendered frame " + std::to_string(next_) + " is not 8-bit grey");
+  }
+  frame->index = next_;
+  frame->timestamp_s = next_ / fps_;
+  frame->camera_id = id_;
+  ++next_;
+  return true;
+}
+
+}  // namespace cadinspect
