@@ -110,4 +110,9 @@ Json ViewsToJson(const ViewSet& set) {
   return {{"format", kViewsFormat}, {"cameras", cameras}, {"views", views}};
 }
 
+Camera ReadCameraFile(const std::filesystem::path& path) {
+  const JsonNode root = JsonNode::Load(path);
+  return ParseCamera(root.IsObject() && root.Has("camera") ? root["camera"] : root);
+}
+
 }  // namespace cadinspect

@@ -36,5 +36,8 @@ Json ViewsToJson(const ViewSet& views);
 Json CameraToJson(const Camera& camera);
 // A camera object as in views.json's "cameras" values.
 Camera ParseCamera(const JsonNode& node);
+// A camera file (`--intrinsics camera.json`): a camera object as above, or an object
+// with one under "camera" (what `cadinspect calibrate` writes). InputError naming the file.
+Camera ReadCameraFile(const std::filesystem::path& path);
 
 }  // namespace cadinspect
