@@ -16,6 +16,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   chromium  # tests only: report_chromium_test opens report.html headless (~120 MB download, ~410 MB installed)
   libaravis-dev aravis-tools  # GenICam cameras; the tools' fake GigE Vision camera serves the camera tests
+  python3  # tests only: cli_test.sh compares calibrate's camera.json with the simulation's truth
 )
 for arg in "$@"; do
   case "$arg" in

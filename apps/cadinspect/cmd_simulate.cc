@@ -3,7 +3,12 @@
 
 #include "commands.h"
 #include "scene_options.h"
+#include "cadinspect/camera/camera_calibration.h"
 #include "cadinspect/io/dataset.h"
+#include "cadinspect/io/image_io.h"
+#include "cadinspect/io/views_json.h"
+#include "cadinspect/sim/board_images.h"
+#include "cadinspect/util/json.h"
 #include "cadinspect/sim/sequence_sim.h"
 #include "cadinspect/sim/station.h"
 #include "cadinspect/sim/true_scene.h"
@@ -25,6 +30,8 @@ Action RegisterSimulate(CLI::App& app) {
     int sequence = 0;
     HandheldPathOptions path;
     std::vector<std::string> occluded;
+    int boards = 0;
+    std::string board = "9x6:25mm";
   };
   auto o = std::make_shared<Options>();
   o->scene.Add(app, false);
@@ -54,7 +61,33 @@ Action RegisterSimulate(CLI::App& app) {
       ->capture_default_str();
   app.add_option("--jerk", o->path.jerk_frames, "sequence: a frame taken during a fast jerk (heavy motion blur)");
   app.add_option("--occlude", o->occluded, "sequence: FIRST:LAST frames with a hand over most of the view");
+  app.add_option("--boards", o->boards,
+                 "instead of a dataset: this many chessboard images for `cadinspect calibrate` (OUT/boards/*.png, "
+                 "OUT/camera_truth.json; the sample's inspection camera with radial distortion)");
+  app.add_option("--board", o->board, "with --boards: inner corners and square size")->capture_default_str();
   return [o]() {
+    if (o->boards > 0) {
+      const ChessboardSpec board = ChessboardSpec::Parse(o->board);
+      const std::filesystem::path out(o->out);
+      if (std::filesystem::exists(out) && !std::filesystem::is_empty(out) && !o->overwrite)
+        throw InputError(o->out, "", "output folder is not empty (use --overwrite to replace it)");
+      const Camera camera = Camera::Pinhole(1280, 960, 1790, 1795, 645.2, 483.9, {-0.1, 0.04, 0, 0, 0});
+      BoardImageOptions options;
+      options.seed = o->seed;
+      options.noise_sigma = 255 * o->noise / 2;  // --noise is for views, of 0..1 grey
+      const std::vector<Rigid3> poses = BoardCalibrationPoses(camera, board, o->boards, 35, o->seed);
+      std::filesystem::create_directories(out / "boards");
+      for (std::size_t k = 0; k < poses.size(); ++k) {
+        char name[32];
+        std::snprintf(name, sizeof(name), "board_%02zu.png", k);
+        WriteImage(out / "boards" / name, RenderBoardImage(camera, poses[k], board, options, static_cast<int>(k)));
+      }
+      WriteJsonFile(out / "camera_truth.json", Json{{"format", "cadinspect.camera_calibration/1"},
+                                                    {"camera", CameraToJson(camera)},
+                                                    {"noise_sigma_grey", options.noise_sigma}});
+      std::cout << "wrote " << poses.size() << " board images to " << (out / "boards").string() << "\n";
+      return 0;
+    }
     const Assembly nominal = o->scene.LoadAssembly();
     const ViewSet planned = o->scene.LoadViews(nominal);
     std::vector<PartDefect> defects = ParseDefectList(o->defects, nominal);

@@ -29,6 +29,7 @@ Action RegisterTurntable(CLI::App& app);
 Action RegisterLens(CLI::App& app);
 Action RegisterTrack(CLI::App& app);
 Action RegisterCapture(CLI::App& app);
+Action RegisterCalibrate(CLI::App& app);
 
 // The inspection's options (cmd_inspect.cc), shared by the commands that inspect.
 void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o, bool decision_option);

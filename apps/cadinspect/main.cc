@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
   add("simulate", "Simulate the station: write a dataset folder of a sample or given assembly", cadinspect::app::RegisterSimulate);
   add("inspect", "Inspect a dataset: is every element present and correctly mounted?", cadinspect::app::RegisterInspect);
   add("track", "Track a hand-held video against the CAD and inspect its frames (paper 000's tablet)", cadinspect::app::RegisterTrack);
+  add("calibrate", "Calibrate a camera from chessboard images (a folder, or live from an Aravis camera)", cadinspect::app::RegisterCalibrate);
   add("capture", "Capture a dataset from a GenICam camera (Aravis), poses from a plan or a robot", cadinspect::app::RegisterCapture);
   add("evaluate", "Score result.json files against truth.json (TP, FP, ..., F-score)", cadinspect::app::RegisterEvaluate);
   add("demo", "Run the whole chain on the embedded sample and write a small report", cadinspect::app::RegisterDemo);

@@ -14,7 +14,7 @@ target_include_directories(cadinspect_geometry PRIVATE ${OpenCASCADE_INCLUDE_DIR
 if(TARGET geometry_test)  # the STEP tests build their fixtures with OpenCASCADE
   target_include_directories(geometry_test SYSTEM PRIVATE ${OpenCASCADE_INCLUDE_DIR})
 endif()
-cadinspect_module(camera DEPS cadinspect_geometry TEST_DEPS opencv_core opencv_imgproc opencv_calib3d)
+cadinspect_module(camera DEPS cadinspect_geometry opencv_core opencv_imgproc opencv_calib3d TEST_DEPS cadinspect_sim)
 cadinspect_module(render DEPS cadinspect_camera embree TBB::tbb opencv_core opencv_imgproc)
 cadinspect_module(io DEPS cadinspect_render opencv_imgcodecs opencv_videoio opencv_imgproc)
 cadinspect_module(sim DEPS cadinspect_io)

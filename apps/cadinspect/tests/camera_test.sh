@@ -75,6 +75,8 @@ echo '{"model": "pinhole", "width": 640, "height": 480, "fx": 600, "fy": 600, "c
 check intrinsics-wrong-size 2 'wrong_size.json: key .width.*512 x 512' -- "$bin" capture --camera aravis:127.0.0.1 --assembly "$work/asm/assembly.json" --intrinsics "$work/wrong_size.json" --count 2 --pose-from "$work/poses.jsonl" --out "$work/ds_size"
 check poses-run-out 2 'poses.jsonl: key .line 401.' -- "${capture[@]}" --count 401 --pose-from "$work/poses.jsonl" --out "$work/ds_short"
 [ ! -e "$work/ds_wrong" ] && [ ! -e "$work/ds_size" ] && [ ! -e "$work/ds_short" ] && pass "failed captures leave no folder" || fail "a failed capture left a folder"
+# calibrate live: the fake camera shows no chessboard, which calibrate says (exit 1).
+check calibrate-live-no-board 1 'found in 0 of 3' -- "$bin" calibrate --camera aravis:127.0.0.1 --count 3 --interval 0 --board 9x6:25mm --out "$work/live_camera.json"
 # The camera disappears mid-acquisition (400 views at the fake camera's 25 frames a second).
 ( sleep 2; stop_fake ) &
 "${capture[@]}" --count 400 --pose-from "$work/poses.jsonl" --out "$work/ds_gone" > "$work/out" 2> "$work/err"

@@ -25,7 +25,7 @@ check() {  # check NAME EXPECTED_RC STDERR_PATTERN -- command...
 check version 0 '^cadinspect [0-9]+\.[0-9]+' -- "$bin" version
 check help 0 'simulate' -- "$bin" help
 check help-command 0 '--out' -- "$bin" help render
-for command in info render simulate plan pores locate turntable lens demo; do
+for command in info render simulate plan pores locate turntable lens demo capture calibrate; do
   check "$command --help" 0 'Usage|OPTIONS|Options' -- "$bin" "$command" --help
 done
 check no-command 2 'Commands|Subcommands|SUBCOMMANDS' -- "$bin"
@@ -239,5 +239,19 @@ cp "$work/ds/assembly.json" "$work/badseq/" && cp -r "$work/ds/meshes" "$work/ba
 echo '{"format": "cadinspect.sequence/1", "camera": {"model": "pinhole", "width": 64, "height": 48, "fx": 50, "fy": 50, "cx": 32, "cy": 24, "distortion": [0, 0, 0, 0, 0]}, "first_cam_from_world": [1,0,0,0, 0,1,0,0, 0,0,1,300, 0,0,0,1], "frames": ["frames/0.png"]}' > "$work/badseq/sequence.json"
 check track-missing-frame 2 'sequence.json: key .frames\[0\].*not found' -- "$bin" track "$work/badseq" --out "$work/track2"
 check track-not-a-folder 2 'sequence folder' -- "$bin" track "$work/nothing" --out "$work/track3"
+# calibrate on simulated chessboard images (the truth: camera_truth.json)
+check simulate-boards 0 'wrote 8 board images' -- "$bin" simulate --boards 8 --out "$work/cal"
+check calibrate 0 'wrote .*camera.json: fx' -- "$bin" calibrate --images "$work/cal/boards" --board 9x6:25mm --out "$work/cal/camera.json"
+if python3 - "$work/cal/camera.json" "$work/cal/camera_truth.json" << 'PY'
+import json, sys
+got, want = (json.load(open(f))["camera"] for f in sys.argv[1:3])
+bad = [k for k in ("fx", "fy", "cx", "cy") if abs(got[k] / want[k] - 1) > 0.005]
+rms = json.load(open(sys.argv[1]))["rms_px"]
+sys.exit(1 if bad or rms > 0.1 else 0)
+PY
+then pass "calibrate: fx fy cx cy within 0.5 %, RMS under 0.1 px"; else fail "calibrate: intrinsics or RMS off"; fi
+check calibrate-refuses-overwrite 2 'camera.json: exists' -- "$bin" calibrate --images "$work/cal/boards" --board 9x6:25mm --out "$work/cal/camera.json"
+check calibrate-bad-board 2 '--board.*9x6:25mm' -- "$bin" calibrate --images "$work/cal/boards" --board 9by6 --out "$work/cal/c2.json"
+check calibrate-no-board-found 1 'found in 0 of' -- "$bin" calibrate --images "$work/ds/images" --board 9x6:25mm --out "$work/cal/c3.json"
 
 finish
