@@ -6,6 +6,10 @@
 // element), DIR/overlay.mp4 (the video with the CAD's outline in the elements' colours
 // and the guidance arrow) and DIR/report.html. --live prints one JSON line per frame on
 // stdout (pose, quality, element states, guidance) and a last line with the decisions.
+// With --camera aravis[:ID] (issue 22) the frames come live from a GenICam camera instead,
+// with --intrinsics, --first-pose and --assembly in place of the sequence folder, until
+// --frames are tracked or Ctrl-C.
+#include <signal.h>
 #include <unistd.h>
 
 #include <filesystem>
@@ -13,7 +17,11 @@
 #include <optional>
 
 #include "commands.h"
+#include "cadinspect/acquire/aravis_camera.h"
+#include "cadinspect/acquire/frame_source.h"
 #include "cadinspect/inspect/assembly/result_json.h"
+#include "cadinspect/io/assembly_json.h"
+#include "cadinspect/io/views_json.h"
 #include "cadinspect/inspect/handheld/handheld.h"
 #include "cadinspect/io/json_pose.h"
 #include "cadinspect/io/video_writer.h"
@@ -24,7 +32,13 @@
 #include "cadinspect/util/json.h"
 
 namespace cadinspect::app {
+
+std::string AravisIdFromOption(const std::string& camera);  // cmd_capture.cc
+
 namespace {
+
+volatile sig_atomic_t interrupted = 0;
+void OnInterrupt(int) { interrupted = 1; }
 
 Json LiveJson(const FrameUpdate& update, const Assembly& assembly) {
   Json elements = Json::array();
@@ -58,12 +72,22 @@ Json LiveJson(const FrameUpdate& update, const Assembly& assembly) {
 
 Action RegisterTrack(CLI::App& app) {
   struct Options {
-    std::string sequence, out, plan;
+    std::string sequence, out, plan, camera, intrinsics, first_pose, assembly;
     bool overwrite = false, live = false, video = true;
+    int frames = 0;
+    double fps = 30;
     HandheldOptions handheld;
+    AravisOptions aravis;
   };
   auto o = std::make_shared<Options>();
-  app.add_option("sequence", o->sequence, "sequence folder (FORMATS.md, \"Sequence folder\")")->required();
+  app.add_option("sequence", o->sequence, "sequence folder (FORMATS.md, \"Sequence folder\"), or --camera");
+  app.add_option("--camera", o->camera, "track live from a GenICam camera: aravis or aravis:ID (with --intrinsics, "
+                                        "--first-pose, --assembly)");
+  app.add_option("--intrinsics", o->intrinsics, "with --camera: its calibration (camera.json of cadinspect calibrate)");
+  app.add_option("--first-pose", o->first_pose, "with --camera: cam_from_world of the first frame (16 numbers, JSON)");
+  app.add_option("--assembly", o->assembly, "with --camera: the assembly filmed (assembly.json, STEP or mesh)");
+  app.add_option("--frames", o->frames, "with --camera: stop after this many frames (0: at Ctrl-C)")->capture_default_str();
+  app.add_option("--fps", o->fps, "with --camera: the overlay video's frame rate")->capture_default_str();
   app.add_option("--out", o->out, "output folder for poses.json, result.json, report.html and the overlay video")
       ->required();
   app.add_option("--plan", o->plan, "plan.json of `cadinspect plan`: the viewpoints guidance leads to "
@@ -108,7 +132,32 @@ Action RegisterTrack(CLI::App& app) {
   AddInspectionOptions(app, &o->handheld.inspection, true);
   return [o]() {
     o->handheld.Check();
-    const Sequence sequence = ReadSequence(o->sequence);
+    if (o->sequence.empty() == o->camera.empty())
+      throw InputError("<option>", "sequence", "expected a sequence folder or --camera, not both");
+    Sequence sequence;
+    std::unique_ptr<AravisCamera> live_camera;
+    if (o->camera.empty()) {
+      for (const auto& [value, name] : {std::pair{&o->intrinsics, "--intrinsics"}, {&o->first_pose, "--first-pose"},
+                                         {&o->assembly, "--assembly"}})
+        if (!value->empty()) throw InputError("<option>", name, "expected only with --camera");
+      sequence = ReadSequence(o->sequence);
+    } else {
+      for (const auto& [value, name] : {std::pair{&o->intrinsics, "--intrinsics"}, {&o->first_pose, "--first-pose"},
+                                         {&o->assembly, "--assembly"}})
+        if (value->empty()) throw InputError("<option>", name, "expected with --camera");
+      if (!(o->fps > 0)) throw InputError("<option>", "--fps", "expected > 0");
+      o->aravis.id = AravisIdFromOption(o->camera);
+      sequence.assembly = ReadAnyAssembly(o->assembly);
+      sequence.camera = ReadCameraFile(o->intrinsics);
+      const JsonNode pose = JsonNode::Load(o->first_pose);
+      sequence.first_cam_from_world = ParsePose(pose.IsObject() ? pose["cam_from_world"] : pose);
+      sequence.fps = o->fps;
+      live_camera = std::make_unique<AravisCamera>(o->aravis);
+      if (live_camera->width() != sequence.camera.width() || live_camera->height() != sequence.camera.height())
+        throw InputError(o->intrinsics, "width", "expected the camera's image size " + std::to_string(live_camera->width()) +
+                                                     " x " + std::to_string(live_camera->height()));
+      sequence.name = "live_" + live_camera->camera_id();
+    }
     std::vector<GuideViewpoint> viewpoints;
     if (!o->plan.empty()) {
       viewpoints = ViewpointsFromPlan(ReadPlanViewpoints(o->plan), sequence.assembly, o->plan);
@@ -124,10 +173,16 @@ Action RegisterTrack(CLI::App& app) {
     std::optional<VideoFileWriter> video;
     if (o->video) video.emplace(out / "overlay", sequence.fps, cv::Size(sequence.camera.width(), sequence.camera.height()));
     std::vector<std::pair<int, cv::Mat>> inspected_images;
-    FrameReader reader(sequence);
-    cv::Mat grey;
-    int index = 0, done = 0;
-    while (reader.Next(&grey, &index)) {
+    std::unique_ptr<FrameSource> recorded;
+    if (!live_camera) recorded = std::make_unique<RecordedFrameSource>(sequence);
+    FrameSource& source = live_camera ? static_cast<FrameSource&>(*live_camera) : *recorded;
+    const int total = live_camera ? o->frames : FrameReader(sequence).count();
+    if (live_camera) signal(SIGINT, OnInterrupt);
+    AcquiredFrame acquired;
+    int done = 0;
+    while (!interrupted && (!live_camera || o->frames <= 0 || done < o->frames) && source.Next(&acquired)) {
+      const cv::Mat& grey = acquired.image;
+      const int index = acquired.index;
       const FrameUpdate update = session.Feed(grey, index);
       if (update.inspected) inspected_images.emplace_back(index, grey.clone());
       if (video) video->Write(DrawHandheldFrame(grey, sequence.assembly, session.tracker().outline(), update,
@@ -136,7 +191,7 @@ Action RegisterTrack(CLI::App& app) {
       if (o->live) {
         std::cout << LiveJson(update, sequence.assembly).dump() << "\n" << std::flush;
       } else if (terminal) {
-        ShowProgress("tracking", done, reader.count());
+        ShowProgress("tracking", done, total);
       }
     }
     if (terminal) std::cerr << "\n";
@@ -195,6 +250,7 @@ Action RegisterTrack(CLI::App& app) {
       summary << "  " << e.name << ": " << ToString(e.decision) << (e.reason.empty() ? "" : " " + e.reason) << ": "
               << e.explanation << "\n";
     const double n = std::max<double>(1, static_cast<double>(result.frames.size()));
+    if (live_camera) summary << "camera " << live_camera->camera_id() << ": " << live_camera->lost_frames() << " incomplete frames skipped\n";
     summary << result.frames.size() << " frames, " << lost << " lost, " << result.inspected_frames.size()
             << " inspected; tracking " << result.tracking_seconds * 1000 / n << " ms a frame, inspection "
             << (result.view_seconds + result.decision_seconds) * 1000 / n << " ms a frame; wrote " << o->out

@@ -75,6 +75,13 @@ echo '{"model": "pinhole", "width": 640, "height": 480, "fx": 600, "fy": 600, "c
 check intrinsics-wrong-size 2 'wrong_size.json: key .width.*512 x 512' -- "$bin" capture --camera aravis:127.0.0.1 --assembly "$work/asm/assembly.json" --intrinsics "$work/wrong_size.json" --count 2 --pose-from "$work/poses.jsonl" --out "$work/ds_size"
 check poses-run-out 2 'poses.jsonl: key .line 401.' -- "${capture[@]}" --count 401 --pose-from "$work/poses.jsonl" --out "$work/ds_short"
 [ ! -e "$work/ds_wrong" ] && [ ! -e "$work/ds_size" ] && [ ! -e "$work/ds_short" ] && pass "failed captures leave no folder" || fail "a failed capture left a folder"
+# track live: the fake camera's frames show no assembly, so they are tracked as lost, and
+# the command still writes its outputs.
+echo '[1,0,0,0, 0,-1,0,0, 0,0,-1,300, 0,0,0,1]' > "$work/first_pose.json"
+check track-live 0 '"type":"final"' -- "$bin" track --camera aravis:127.0.0.1 --intrinsics "$work/camera.json" --first-pose "$work/first_pose.json" --assembly "$work/asm/assembly.json" --frames 5 --live --no-video --out "$work/live"
+[ "$(grep -c '"type":"frame"' "$work/out")" -eq 5 ] && pass "track-live: 5 frame lines" || fail "track-live: $(grep -c '"type":"frame"' "$work/out") frame lines"
+[ -f "$work/live/poses.json" ] && [ -f "$work/live/result.json" ] && pass "track-live wrote poses.json, result.json" || fail "track-live outputs"
+check track-live-needs-intrinsics 2 '--intrinsics.*expected with --camera' -- "$bin" track --camera aravis:127.0.0.1 --first-pose "$work/first_pose.json" --assembly "$work/asm/assembly.json" --out "$work/live2"
 # calibrate live: the fake camera shows no chessboard, which calibrate says (exit 1).
 check calibrate-live-no-board 1 'found in 0 of 3' -- "$bin" calibrate --camera aravis:127.0.0.1 --count 3 --interval 0 --board 9x6:25mm --out "$work/live_camera.json"
 # The camera disappears mid-acquisition (400 views at the fake camera's 25 frames a second).
