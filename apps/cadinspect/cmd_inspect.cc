@@ -75,6 +75,9 @@ void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o, bool deci
   app.add_option("--refine-max-mm", o->refine.max_translation_mm, "largest accepted pose correction, mm")->capture_default_str();
   app.add_option("--refine-max-deg", o->refine.max_rotation_deg, "largest accepted pose correction, degrees")->capture_default_str();
   app.add_flag("!--no-refine", o->refine.enabled, "do not refine the believed poses on the context's edges");
+  app.add_flag("!--every-exposure", o->choose_exposure,
+               "bracketed views (v03_e1, v03_e2, ...): count every exposure as a view, instead of choosing per "
+               "element the one whose grey levels around its edges spread widest");
   app.add_flag("--refine-all-parts", o->refine.all_parts, "refine the pose on every part's edges, not only the context's");
   app.add_flag("!--no-silhouettes", o->silhouettes, "no silhouette edgelets");
 }

@@ -3,6 +3,8 @@
 #include <opencv2/imgproc.hpp>
 #include <tbb/parallel_for.h>
 
+#include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cmath>
@@ -346,6 +348,71 @@ void FuseElementViews(ElementResult* element, const AssemblyInspectionOptions& o
                           : Decision::kNok;
 }
 
+namespace {
+
+// The spread of the grey levels in 5 x 5 windows around `pixels`: the 5th to 95th
+// percentile, times the share of pixels not clipped (at 0-2 or 253-255). 0 for too few.
+double RegionSpread(const cv::Mat& grey, const std::vector<Eigen::Vector2f>& pixels) {
+  std::vector<std::uint8_t> values;
+  for (const Eigen::Vector2f& p : pixels) {
+    const int u0 = static_cast<int>(std::lround(p.x())), v0 = static_cast<int>(std::lround(p.y()));
+    for (int v = v0 - 2; v <= v0 + 2; ++v)
+      for (int u = u0 - 2; u <= u0 + 2; ++u)
+        if (u >= 0 && v >= 0 && u < grey.cols && v < grey.rows) values.push_back(grey.at<std::uint8_t>(v, u));
+  }
+  if (values.size() < 25) return 0;
+  const auto at = [&](double q) {
+    auto nth = values.begin() + static_cast<std::ptrdiff_t>(q * static_cast<double>(values.size() - 1));
+    std::nth_element(values.begin(), nth, values.end());
+    return static_cast<double>(*nth);
+  };
+  const double clipped = static_cast<double>(std::count_if(values.begin(), values.end(),
+                                                           [](std::uint8_t g) { return g <= 2 || g >= 253; })) /
+                         static_cast<double>(values.size());
+  return (at(0.95) - at(0.05)) * (1.0 - clipped);
+}
+
+// "<base>_e<k>" -> base; "" when the id is not a bracketed exposure's.
+std::string BracketBase(const std::string& id) {
+  const std::size_t at = id.rfind("_e");
+  if (at == std::string::npos || at == 0 || at + 2 >= id.size()) return "";
+  for (std::size_t i = at + 2; i < id.size(); ++i)
+    if (!std::isdigit(static_cast<unsigned char>(id[i]))) return "";
+  return id.substr(0, at);
+}
+
+}  // namespace
+
+void ChooseExposures(const std::vector<ViewInput>& inputs, AssemblyInspectionResult* result) {
+  std::map<std::string, std::vector<std::size_t>> groups;
+  for (std::size_t v = 0; v < inputs.size(); ++v) {
+    const std::string base = BracketBase(inputs[v].id);
+    if (!base.empty()) groups[base].push_back(v);
+  }
+  for (const auto& [base, members] : groups) {
+    if (members.size() < 2) continue;
+    for (ElementResult& element : result->elements) {
+      std::size_t best = members.front();
+      double best_spread = -1;
+      for (std::size_t v : members) {
+        ElementView& view = element.views[v];
+        view.exposure_spread = RegionSpread(inputs[v].grey, view.pixels);
+        if (view.exposure_spread > best_spread) best_spread = view.exposure_spread, best = v;
+      }
+      for (std::size_t v : members) {
+        if (v == best) continue;
+        ElementView& view = element.views[v];
+        view.other_exposure_chosen = true;
+        view.decision = Decision::kUninspectable;
+        view.support = {};
+        view.absence = {};
+        view.octants = {};
+        view.log10_nfa = view.absence_log10_nfa = 0;
+      }
+    }
+  }
+}
+
 AssemblyInspectionResult AssemblyInspector::InspectImages(const std::string& dataset_name,
                                                           const std::vector<ViewInput>& inputs,
                                                           const std::function<void(int, int)>& progress) const {
@@ -368,6 +435,7 @@ AssemblyInspectionResult AssemblyInspector::InspectImages(const std::string& dat
     result.views.push_back(inspection);
     if (progress) progress(++done, static_cast<int>(inputs.size()));
   }
+  if (options_.choose_exposure) ChooseExposures(inputs, &result);
   DecideElements(&result, states);
   return result;
 }

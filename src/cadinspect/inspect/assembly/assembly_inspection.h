@@ -68,6 +68,12 @@ struct AssemblyInspectionOptions {
   double similarity_th = 0.7;         // Shape Context similarity (0..1) needed for ok
   int min_considered = 20;            // fewer considered edgelets in a view: uninspectable there
   DecisionRule decision = DecisionRule::kAContrario;  // which rule decides (the paper's is the baseline)
+  // Bracketed views (one pose taken at several exposures, ids "<view>_e1", "<view>_e2",
+  // ...: `cadinspect capture --bracket`; paper 000 §6.1): each element keeps, per pose,
+  // only the exposure whose grey levels around its projected edges spread widest (the
+  // 5th to 95th percentile, less the share of clipped pixels); its other exposures do not
+  // count for it. False: every exposure counts as a view of its own.
+  bool choose_exposure = true;
   EvidenceOptions evidence;           // a contrario: contrast-invariant support and its chance level
   ElementPoseOptions element_pose;    // a contrario: the element's own pose over its views
   double log10_nfa = 0.0;             // a contrario: support is significant below this log10 of false alarms (0: NFA < 1)
@@ -117,6 +123,11 @@ struct ElementView {
   double log10_nfa = 0;             // of that support, with this view alone
   SupportCount absence;             // context edgelets the element hides, seen nevertheless
   double absence_log10_nfa = 0;
+  // Bracketed views (choose_exposure): the spread of the grey levels around the element's
+  // edgelets in this exposure (-1: not bracketed), and whether another exposure of the same
+  // pose was chosen for the element (then this view does not count for it).
+  double exposure_spread = -1;
+  bool other_exposure_chosen = false;
   // For drawing: every in-image edgelet's pixel and state (0 not considered, 1
   // considered and unmatched, 2 matched / supported).
   std::vector<Eigen::Vector2f> pixels;
@@ -187,6 +198,10 @@ struct AssemblyInspectionResult {
   std::vector<ElementResult> elements;  // one per inspected part, in assembly order
   std::vector<ViewInspection> views;
 };
+
+// The exposure choice of bracketed views (AssemblyInspectionOptions::choose_exposure),
+// on the element views of every input (result->elements[e].views[v] of inputs[v]).
+void ChooseExposures(const std::vector<ViewInput>& inputs, AssemblyInspectionResult* result);
 
 class AssemblyInspector {
  public:

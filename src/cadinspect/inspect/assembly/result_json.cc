@@ -25,6 +25,10 @@ Json ResultToJson(const AssemblyInspectionResult& result, const AssemblyInspecti
                           {"matched", view.matched},
                           {"matched_ratio", Round(view.matched_ratio)},
                           {"similarity", Round(view.similarity)}};
+      if (view.exposure_spread >= 0) {  // a bracketed view (choose_exposure)
+        views[view.view]["exposure_spread"] = Round(view.exposure_spread);
+        views[view.view]["exposure_chosen"] = !view.other_exposure_chosen;
+      }
       if (options.decision == DecisionRule::kAContrario) {
         Json& v = views[view.view];
         v["supported"] = view.support.supported;
