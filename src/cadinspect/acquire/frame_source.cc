@@ -1,5 +1,6 @@
 #include "cadinspect/acquire/frame_source.h"
 
+#include "cadinspect/sim/sim_camera.h"
 #include "cadinspect/util/check.h"
 #include "cadinspect/util/error.h"
 
@@ -33,6 +34,16 @@ bool RenderedFrameSource::Next(AcquiredFrame* frame) {
   frame->camera_id = id_;
   ++next_;
   return true;
+}
+
+std::unique_ptr<FrameSource> SimulatedCameraSource(const SimCamera& camera, std::vector<Rigid3> exact_cam_from_world,
+                                                   double fps) {
+  const int count = static_cast<int>(exact_cam_from_world.size());
+  return std::make_unique<RenderedFrameSource>(
+      [&camera, poses = std::move(exact_cam_from_world)](int k) {
+        return camera.Capture(poses[static_cast<std::size_t>(k)], static_cast<std::uint64_t>(k));
+      },
+      count, fps, "simulated");
 }
 
 }  // namespace cadinspect

@@ -10,7 +10,9 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "cadinspect/geometry/rigid3.h"
 #include "cadinspect/io/sequence.h"
 
 namespace cadinspect {
@@ -63,5 +65,11 @@ class RenderedFrameSource : public FrameSource {
   std::string id_;
   int next_ = 0;
 };
+
+// The simulated station's camera (sim/sim_camera.h) at each exact pose in turn: frame k
+// is camera.Capture(poses[k], k). The camera must outlive the source.
+class SimCamera;
+std::unique_ptr<FrameSource> SimulatedCameraSource(const SimCamera& camera, std::vector<Rigid3> exact_cam_from_world,
+                                                   double fps = 30);
 
 }  // namespace cadinspect

@@ -4,6 +4,10 @@
 
 #include <gtest/gtest.h>
 
+#include "cadinspect/sim/sample_models.h"
+#include "cadinspect/sim/sim_camera.h"
+#include "cadinspect/sim/station.h"
+#include "cadinspect/sim/true_scene.h"
 #include "cadinspect/testing/testing.h"
 
 namespace cadinspect {
@@ -28,6 +32,26 @@ TEST(FrameSourceTest, RenderedFramesInOrderThenTheEnd) {
   EXPECT_FALSE(source.Next(&frame));
   EXPECT_EQ(calls, 3);
   EXPECT_EQ(source.lost_frames(), 0);
+}
+
+TEST(FrameSourceTest, TheSimulatedStationsCamera) {
+  const Assembly nominal = MakeSampleAssembly({});
+  const TrueScene scene = MakeTrueScene(nominal, {});
+  const Camera camera = Camera::Pinhole(320, 240, 400, 400, 159.5, 119.5);
+  const SimCamera sim(scene, camera);
+  OrbitOptions orbit;
+  orbit.count = 2;
+  const ViewSet views = MakeOrbitViews(nominal, camera, orbit);
+  std::vector<Rigid3> poses;
+  for (const View& view : views.views) poses.push_back(view.cam_from_world);
+  const std::unique_ptr<FrameSource> source = SimulatedCameraSource(sim, poses, 10);
+  AcquiredFrame frame;
+  for (std::size_t k = 0; k < poses.size(); ++k) {
+    ASSERT_TRUE(source->Next(&frame));
+    EXPECT_EQ(cv::norm(frame.image, sim.Capture(poses[k], k), cv::NORM_INF), 0.0) << k;
+    EXPECT_DOUBLE_EQ(frame.timestamp_s, k / 10.0);
+  }
+  EXPECT_FALSE(source->Next(&frame));
 }
 
 TEST(FrameSourceTest, RecordedSequenceFrames) {
