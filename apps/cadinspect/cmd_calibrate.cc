@@ -19,8 +19,6 @@
 
 namespace cadinspect::app {
 
-std::string AravisIdFromOption(const std::string& camera);  // cmd_capture.cc
-
 Action RegisterCalibrate(CLI::App& app) {
   struct Options {
     std::string images, camera, board, out;
@@ -89,7 +87,7 @@ Action RegisterCalibrate(CLI::App& app) {
       if (image.found) entry["rms_px"] = image.rms_px;
       per_image.push_back(entry);
     }
-    const Json json = {{"format", "cadinspect.camera_calibration/1"},
+    const Json json = {{"format", kCameraCalibrationFormat},
                        {"camera", CameraToJson(result.camera)},
                        {"rms_px", result.rms_px},
                        {"board", {{"inner_x", board.inner_x}, {"inner_y", board.inner_y}, {"square_mm", board.square_mm}}},

@@ -15,7 +15,6 @@
 
 namespace cadinspect::app {
 
-// "aravis" or "aravis:ID" into the camera's id ("" for the first found).
 std::string AravisIdFromOption(const std::string& camera) {
   if (camera == "aravis") return "";
   if (camera.rfind("aravis:", 0) == 0 && camera.size() > 7) return camera.substr(7);
@@ -98,7 +97,7 @@ Action RegisterCapture(CLI::App& app) {
     }
     AravisCamera source(o->aravis);
     const auto pose_of = [&](int i) { return poses ? poses->Next() : planned[static_cast<std::size_t>(i)]; };
-    const auto set_exposure = [&](double us) { source.SetExposure(us, o->capture.settle_frames); };
+    const auto set_exposure = [&](double us) { source.SetExposure(us, 0); };  // CaptureDataset drops the settling frames
     const bool terminal = isatty(STDERR_FILENO);
     const CaptureResult result =
         CaptureDataset(source, set_exposure, assembly, camera, o->intrinsics, ids, pose_of, o->out, o->capture,

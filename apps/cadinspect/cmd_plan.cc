@@ -14,27 +14,6 @@
 #include "cadinspect/util/json.h"
 
 namespace cadinspect::app {
-namespace {
-
-// A views.json (its one camera, or --camera-id) or a bare camera object.
-Camera LoadCamera(const std::string& path, const std::string& id) {
-  const JsonNode root = JsonNode::Load(path);
-  if (root.IsObject() && root.Has("format")) {
-    const ViewSet views = ReadViewsJson(path);
-    if (!id.empty()) {
-      const auto it = views.cameras.find(id);
-      if (it == views.cameras.end()) throw InputError(path, "cameras." + id, "expected a camera of this id (--camera-id)");
-      return it->second;
-    }
-    if (views.cameras.size() != 1)
-      throw InputError(path, "cameras", "expected exactly one camera, or --camera-id to choose one");
-    return views.cameras.begin()->second;
-  }
-  return ParseCamera(root);
-}
-
-}  // namespace
-
 Action RegisterPlan(CLI::App& app) {
   struct Options {
     std::string assembly, camera, camera_id, out, html;
@@ -93,7 +72,7 @@ Action RegisterPlan(CLI::App& app) {
     const Assembly assembly = ReadAnyAssembly(o->assembly);
     if (assembly.InspectedPartIndices().empty())
       throw InputError(o->assembly, "parts[].inspect", "at least one part to inspect");
-    const Camera camera = o->camera.empty() ? DefaultInspectionCamera() : LoadCamera(o->camera, o->camera_id);
+    const Camera camera = o->camera.empty() ? DefaultInspectionCamera() : ReadCameraFile(o->camera, o->camera_id);
     const PlanResult plan = PlanInspection(assembly, camera, o->plan);
     WriteJsonFile(out, PlanToJson(plan, o->plan));
     PlanReportOptions report;

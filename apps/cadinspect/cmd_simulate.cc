@@ -82,7 +82,7 @@ Action RegisterSimulate(CLI::App& app) {
         std::snprintf(name, sizeof(name), "board_%02zu.png", k);
         WriteImage(out / "boards" / name, RenderBoardImage(camera, poses[k], board, options, static_cast<int>(k)));
       }
-      WriteJsonFile(out / "camera_truth.json", Json{{"format", "cadinspect.camera_calibration/1"},
+      WriteJsonFile(out / "camera_truth.json", Json{{"format", kCameraCalibrationFormat},
                                                     {"camera", CameraToJson(camera)},
                                                     {"noise_sigma_grey", options.noise_sigma}});
       std::cout << "wrote " << poses.size() << " board images to " << (out / "boards").string() << "\n";

@@ -33,8 +33,6 @@
 
 namespace cadinspect::app {
 
-std::string AravisIdFromOption(const std::string& camera);  // cmd_capture.cc
-
 namespace {
 
 volatile sig_atomic_t interrupted = 0;
@@ -176,7 +174,7 @@ Action RegisterTrack(CLI::App& app) {
     std::unique_ptr<FrameSource> recorded;
     if (!live_camera) recorded = std::make_unique<RecordedFrameSource>(sequence);
     FrameSource& source = live_camera ? static_cast<FrameSource&>(*live_camera) : *recorded;
-    const int total = live_camera ? o->frames : FrameReader(sequence).count();
+    const int total = live_camera ? o->frames : source.count();
     if (live_camera) signal(SIGINT, OnInterrupt);
     AcquiredFrame acquired;
     int done = 0;

@@ -33,6 +33,9 @@ Action RegisterCalibrate(CLI::App& app);
 
 // The inspection's options (cmd_inspect.cc), shared by the commands that inspect.
 void AddInspectionOptions(CLI::App& app, AssemblyInspectionOptions* o, bool decision_option);
+// `--camera aravis` or `aravis:ID` (cmd_capture.cc) into the Aravis camera id ("" for the
+// first found); InputError("<option>", "--camera", ...) otherwise.
+std::string AravisIdFromOption(const std::string& camera);
 // A progress bar on stderr, redrawn in place: "\r<what> [####    ] done/total", or
 // "\r<what> done" when the total is unknown (total <= 0).
 void ShowProgress(const std::string& what, int done, int total);

@@ -250,6 +250,7 @@ rms = json.load(open(sys.argv[1]))["rms_px"]
 sys.exit(1 if bad or rms > 0.1 else 0)
 PY
 then pass "calibrate: fx fy cx cy within 0.5 %, RMS under 0.1 px"; else fail "calibrate: intrinsics or RMS off"; fi
+check plan-with-calibrated-camera 0 'wrote .*calplan.json' -- "$bin" plan "$work/ds/assembly.json" --camera "$work/cal/camera.json" --out "$work/calplan.json"
 check calibrate-refuses-overwrite 2 'camera.json: exists' -- "$bin" calibrate --images "$work/cal/boards" --board 9x6:25mm --out "$work/cal/camera.json"
 check calibrate-bad-board 2 '--board.*9x6:25mm' -- "$bin" calibrate --images "$work/cal/boards" --board 9by6 --out "$work/cal/c2.json"
 check calibrate-no-board-found 1 'found in 0 of' -- "$bin" calibrate --images "$work/ds/images" --board 9x6:25mm --out "$work/cal/c3.json"

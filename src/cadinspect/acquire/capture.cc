@@ -33,10 +33,6 @@ void CaptureOptions::Check() const {
   if (settle_frames < 0 || settle_frames > 100) throw InputError("<options>", "settle_frames", "expected 0..100");
 }
 
-std::string BracketedViewId(const std::string& id, int exposure, int exposures) {
-  return exposures <= 1 ? id : id + "_e" + std::to_string(exposure + 1);
-}
-
 CaptureResult CaptureDataset(FrameSource& source, const std::function<void(double)>& set_exposure,
                              const Assembly& assembly, const Camera& camera, const std::string& intrinsics_file,
                              const std::vector<std::string>& view_ids, const std::function<Rigid3(int)>& pose_of,
@@ -59,7 +55,12 @@ CaptureResult CaptureDataset(FrameSource& source, const std::function<void(doubl
   for (std::size_t v = 0; v < view_ids.size(); ++v) {
     const Rigid3 cam_from_world = pose_of(static_cast<int>(v));
     for (int e = 0; e < exposures; ++e) {
-      if (!options.bracket_us.empty()) set_exposure(options.bracket_us[static_cast<std::size_t>(e)]);
+      if (!options.bracket_us.empty()) {
+        set_exposure(options.bracket_us[static_cast<std::size_t>(e)]);
+        // Frames already in the camera's pipeline may have been exposed before the change.
+        for (int k = 0; k < options.settle_frames && source.Next(&frame); ++k) {
+        }
+      }
       if (!source.Next(&frame)) {
         throw RuntimeError("camera " + source.camera_id() + ": no more frames after " + std::to_string(images.size()));
       }

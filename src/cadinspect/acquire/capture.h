@@ -36,7 +36,7 @@ class PoseStream {
 
 struct CaptureOptions {
   std::vector<double> bracket_us;  // exposures taken at every view (microseconds); empty: one, as set
-  int settle_frames = 2;           // frames dropped after each exposure change
+  int settle_frames = 2;           // frames dropped after each exposure change (bracketing)
   bool overwrite = false;          // replace an existing non-empty output folder
   void Check() const;              // InputError("<options>", field, ...)
 };
@@ -50,15 +50,12 @@ struct CaptureResult {
 // Takes `view_ids.size()` captures from `source` (the camera's frames of `camera`'s
 // size; InputError("<intrinsics>", "width", ...) otherwise), the believed pose of capture
 // i from pose_of(i), and writes the dataset folder `out`. set_exposure changes the
-// camera's exposure (needed with bracketing). progress(done, total) after each capture.
+// camera's exposure (needed with bracketing); the settle_frames after each change are
+// dropped here. progress(done, total) after each capture.
 CaptureResult CaptureDataset(FrameSource& source, const std::function<void(double)>& set_exposure,
                              const Assembly& assembly, const Camera& camera, const std::string& intrinsics_file,
                              const std::vector<std::string>& view_ids, const std::function<Rigid3(int)>& pose_of,
                              const std::filesystem::path& out, const CaptureOptions& options,
                              const std::function<void(int, int)>& progress = {});
-
-// The view id of exposure e (0-based) of view `id` with n exposures: "id" when n is 1,
-// else "id_e1", "id_e2", ...
-std::string BracketedViewId(const std::string& id, int exposure, int exposures);
 
 }  // namespace cadinspect

@@ -35,6 +35,8 @@ class FrameSource {
   // Frames the camera sent but that arrived incomplete or failed, and were skipped
   // (reported by a live camera; 0 for the others).
   virtual int lost_frames() const { return 0; }
+  // Frames it will deliver in all; -1 when unknown (a live camera, a video that does not say).
+  virtual int count() const { return -1; }
 };
 
 // A sequence folder's frames or video (the sequence must outlive the source).
@@ -43,6 +45,7 @@ class RecordedFrameSource : public FrameSource {
   explicit RecordedFrameSource(const Sequence& sequence);
   bool Next(AcquiredFrame* frame) override;
   std::string camera_id() const override { return id_; }
+  int count() const override { return reader_.count(); }
 
  private:
   FrameReader reader_;
@@ -57,6 +60,7 @@ class RenderedFrameSource : public FrameSource {
   RenderedFrameSource(std::function<cv::Mat(int)> render, int count, double fps, std::string id = "simulated");
   bool Next(AcquiredFrame* frame) override;
   std::string camera_id() const override { return id_; }
+  int count() const override { return count_; }
 
  private:
   std::function<cv::Mat(int)> render_;

@@ -9,6 +9,7 @@
 #include "cadinspect/io/dataset.h"
 #include "cadinspect/io/image_io.h"
 #include "cadinspect/io/json_pose.h"
+#include "cadinspect/io/views_json.h"
 #include "cadinspect/testing/testing.h"
 #include "cadinspect/util/error.h"
 #include "cadinspect/util/files.h"
@@ -144,6 +145,31 @@ TEST(FormatsTest, WriteDatasetRefusesToOverwriteWithoutAsking) {
   // Nothing is left of the staging folder.
   for (const auto& entry : fs::directory_iterator(dir.path()))
     EXPECT_EQ(entry.path().filename().string().find(".writing"), std::string::npos);
+}
+
+// The three forms a camera file takes: a bare camera block, calibrate's camera.json and a
+// views.json; and the bracketed view ids both ways.
+TEST(FormatsTest, CameraFilesAndBracketedViewIds) {
+  testing::TempDir dir;
+  const Camera camera = Camera::Pinhole(640, 480, 500, 501, 319.5, 239.5, {-0.1, 0.02, 0, 0, 0});
+  WriteJsonFile(dir.path() / "bare.json", CameraToJson(camera));
+  WriteJsonFile(dir.path() / "calibrated.json",
+                Json{{"format", kCameraCalibrationFormat}, {"camera", CameraToJson(camera)}, {"rms_px", 0.1}});
+  ViewSet views;
+  views.cameras["a"] = camera;
+  views.cameras["b"] = Camera::Pinhole(320, 240, 250, 250, 159.5, 119.5);
+  WriteJsonFile(dir.path() / "views.json", ViewsToJson(views));
+  EXPECT_EQ(ReadCameraFile(dir.path() / "bare.json"), camera);
+  EXPECT_EQ(ReadCameraFile(dir.path() / "calibrated.json"), camera);
+  EXPECT_EQ(ReadCameraFile(dir.path() / "views.json", "a"), camera);
+  testing::ExpectInputErrorKey([&] { ReadCameraFile(dir.path() / "views.json"); }, "cameras");
+  testing::ExpectInputErrorKey([&] { ReadCameraFile(dir.path() / "views.json", "c"); }, "cameras.c");
+  EXPECT_EQ(BracketedViewId("v03", 0, 1), "v03");
+  EXPECT_EQ(BracketedViewId("v03", 1, 3), "v03_e2");
+  EXPECT_EQ(BracketBase(BracketedViewId("v03", 1, 3)), "v03");
+  EXPECT_EQ(BracketBase("frame_0005"), "");
+  EXPECT_EQ(BracketBase("v03_e"), "");
+  EXPECT_EQ(BracketBase("_e2"), "");
 }
 
 TEST(FormatsTest, ReadsTheFormatsMdExamples) {

@@ -1,5 +1,7 @@
 #include "cadinspect/io/views_json.h"
 
+#include <cctype>
+
 #include <set>
 
 #include "cadinspect/io/json_pose.h"
@@ -110,9 +112,31 @@ Json ViewsToJson(const ViewSet& set) {
   return {{"format", kViewsFormat}, {"cameras", cameras}, {"views", views}};
 }
 
-Camera ReadCameraFile(const std::filesystem::path& path) {
+Camera ReadCameraFile(const std::filesystem::path& path, const std::string& id) {
   const JsonNode root = JsonNode::Load(path);
-  return ParseCamera(root.IsObject() && root.Has("camera") ? root["camera"] : root);
+  if (!root.IsObject() || !root.Has("format")) return ParseCamera(root);
+  if (root["format"].AsString() == kCameraCalibrationFormat) return ParseCamera(root["camera"]);
+  const ViewSet views = ReadViewsJson(path);
+  if (!id.empty()) {
+    const auto it = views.cameras.find(id);
+    if (it == views.cameras.end()) throw InputError(path.string(), "cameras." + id, "expected a camera of this id (--camera-id)");
+    return it->second;
+  }
+  if (views.cameras.size() != 1)
+    throw InputError(path.string(), "cameras", "expected exactly one camera, or --camera-id to choose one");
+  return views.cameras.begin()->second;
+}
+
+std::string BracketedViewId(const std::string& id, int exposure, int exposures) {
+  return exposures <= 1 ? id : id + "_e" + std::to_string(exposure + 1);
+}
+
+std::string BracketBase(const std::string& view_id) {
+  const std::size_t at = view_id.rfind("_e");
+  if (at == std::string::npos || at == 0 || at + 2 >= view_id.size()) return "";
+  for (std::size_t i = at + 2; i < view_id.size(); ++i)
+    if (!std::isdigit(static_cast<unsigned char>(view_id[i]))) return "";
+  return view_id.substr(0, at);
 }
 
 }  // namespace cadinspect

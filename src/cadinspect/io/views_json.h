@@ -36,8 +36,17 @@ Json ViewsToJson(const ViewSet& views);
 Json CameraToJson(const Camera& camera);
 // A camera object as in views.json's "cameras" values.
 Camera ParseCamera(const JsonNode& node);
-// A camera file (`--intrinsics camera.json`): a camera object as above, or an object
-// with one under "camera" (what `cadinspect calibrate` writes). InputError naming the file.
-Camera ReadCameraFile(const std::filesystem::path& path);
+// A camera file (`--camera`, `--intrinsics`): a bare camera object as above, the
+// calibration `cadinspect calibrate` writes ("cadinspect.camera_calibration/1", its
+// "camera"), or a views.json (its one camera, or the one named `id`). InputError naming
+// the file and key.
+inline constexpr const char* kCameraCalibrationFormat = "cadinspect.camera_calibration/1";
+Camera ReadCameraFile(const std::filesystem::path& path, const std::string& id = "");
+
+// Bracketed views (one pose at several exposures, `cadinspect capture --bracket`): view
+// `id`'s exposure e (0-based) of n is "id" when n is 1, else "id_e1", "id_e2", ...;
+// BracketBase gives back "id" ("" for an id that is not an exposure's).
+std::string BracketedViewId(const std::string& id, int exposure, int exposures);
+std::string BracketBase(const std::string& view_id);
 
 }  // namespace cadinspect

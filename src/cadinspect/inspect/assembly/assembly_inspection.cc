@@ -4,7 +4,6 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
-#include <cctype>
 #include <chrono>
 #include <cstdio>
 #include <cmath>
@@ -370,15 +369,6 @@ double RegionSpread(const cv::Mat& grey, const std::vector<Eigen::Vector2f>& pix
                                                            [](std::uint8_t g) { return g <= 2 || g >= 253; })) /
                          static_cast<double>(values.size());
   return (at(0.95) - at(0.05)) * (1.0 - clipped);
-}
-
-// "<base>_e<k>" -> base; "" when the id is not a bracketed exposure's.
-std::string BracketBase(const std::string& id) {
-  const std::size_t at = id.rfind("_e");
-  if (at == std::string::npos || at == 0 || at + 2 >= id.size()) return "";
-  for (std::size_t i = at + 2; i < id.size(); ++i)
-    if (!std::isdigit(static_cast<unsigned char>(id[i]))) return "";
-  return id.substr(0, at);
 }
 
 }  // namespace
