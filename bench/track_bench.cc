@@ -5,6 +5,10 @@
 // TrackAndInspect (tracking and one frame in five inspected) per frame. Frames are
 // decoded before timing.
 //
+// The designs beside ours (the photometric term with the edges, docs/HANDHELD.md), on
+// the same frames in the same run: the edges alone (--photometric-weight 0), and on the
+// real sequence the photometric term alone, frame to frame (TrackPhotometricAlone).
+//
 // The peer (issue 18): built with ViSP (Debian's libvisp-dev, found at configure time:
 // CADINSPECT_HAVE_VISP), the real sequence is also tracked by ViSP's model-based edge
 // tracker, vpMbEdgeTracker (bench/track_bench_visp.cc), on the same decoded frames, one
@@ -30,7 +34,9 @@
 #include <thread>
 #include <vector>
 
+#include "cadinspect/compare/image_edges.h"
 #include "cadinspect/inspect/handheld/handheld.h"
+#include "cadinspect/localize/photometric_term.h"
 #include "cadinspect/sim/sample_models.h"
 #include "cadinspect/sim/sequence_sim.h"
 #include "cadinspect/sim/station.h"
@@ -58,8 +64,9 @@ struct Run {
 };
 
 // EdgeTracker::Track on `frames` (decoded) from `first`.
-Run TrackOurs(const Assembly& assembly, const Camera& camera, const Rigid3& first, const std::vector<cv::Mat>& frames) {
-  EdgeTracker tracker(assembly, camera, first);
+Run TrackOurs(const Assembly& assembly, const Camera& camera, const Rigid3& first, const std::vector<cv::Mat>& frames,
+              const TrackerOptions& options = {}) {
+  EdgeTracker tracker(assembly, camera, first, options);
   Run run;
   double tracking = 0;
   const std::clock_t cpu = std::clock();
@@ -73,6 +80,32 @@ Run TrackOurs(const Assembly& assembly, const Camera& camera, const Rigid3& firs
   }
   run.cpu_share = (std::clock() - cpu) / static_cast<double>(CLOCKS_PER_SEC) / Seconds(loop);
   run.ms = 1000 * tracking / frames.size();
+  return run;
+}
+
+// The photometric term alone (no edges), frame to frame: each frame aligned to the last
+// one's grey levels on the CAD at the last pose, from the constant-velocity prediction;
+// the dense tracker's own drift, measured beside ours.
+Run TrackPhotometricAlone(const Assembly& assembly, const Camera& camera, const Rigid3& first,
+                          const std::vector<cv::Mat>& frames, const PhotometricOptions& options) {
+  const Raycaster raycaster(assembly);
+  Run run;
+  Rigid3 last = first, before_last = first;
+  PhotometricTemplate keyframe;
+  const auto loop = Clock::now();
+  for (std::size_t k = 0; k < frames.size(); ++k) {
+    const std::vector<cv::Mat> pyramid = HalvingPyramid(frames[k], options.levels);
+    Rigid3 pose = k >= 2 ? last * before_last.Inverse() * last : last;
+    if (!keyframe.empty()) {
+      const PhotometricTerm term(keyframe, pyramid, assembly, camera, pose, raycaster, options);
+      pose = AlignPhotometric(term, pose, options.levels, true);
+    }
+    keyframe = BuildPhotometricTemplate(pyramid, assembly, camera, pose, raycaster, options);
+    before_last = last;
+    last = pose;
+    run.poses.push_back(pose);
+  }
+  run.ms = 1000 * Seconds(loop) / frames.size();
   return run;
 }
 
@@ -309,6 +342,21 @@ int main(int argc, char** argv) {
       std::printf("real %s: against the reference poses (%s), %d frames: median %.2f px, max %.2f px\n",
                   sequence.name.c_str(), sequence.truth->pose_source.c_str(), ours_accuracy.frames,
                   ours_accuracy.median_px, ours_accuracy.max_px);
+    {
+      // The designs beside each other on the same frames: the edges alone (the
+      // photometric term off), and the photometric term alone, frame to frame.
+      TrackerOptions edges_alone;
+      edges_alone.photometric.weight = 0;
+      const Run edges = TrackOurs(sequence.assembly, sequence.camera, sequence.first_cam_from_world, decoded, edges_alone);
+      const Accuracy edges_accuracy = AgainstReference(sequence, edges.poses);
+      std::printf("real %s, the edges alone (--photometric-weight 0): %.1f ms a frame, %d lost, median %.2f px, max %.2f px\n",
+                  sequence.name.c_str(), edges.ms, edges.lost, edges_accuracy.median_px, edges_accuracy.max_px);
+      const Run alone = TrackPhotometricAlone(sequence.assembly, sequence.camera, sequence.first_cam_from_world, decoded,
+                                              TrackerOptions().photometric);
+      const Accuracy alone_accuracy = AgainstReference(sequence, alone.poses);
+      std::printf("real %s, the photometric term alone, frame to frame: %.1f ms a frame, median %.2f px, max %.2f px\n",
+                  sequence.name.c_str(), alone.ms, alone_accuracy.median_px, alone_accuracy.max_px);
+    }
     if (per_frame)
       for (const auto& f : ours_accuracy.per_frame)
         std::printf("frame %d: %.2f px (moved %+.2f %+.2f %+.2f mm, turned %.2f deg in the reference's camera frame; "
@@ -344,6 +392,14 @@ int main(int argc, char** argv) {
   HandheldPathOptions path;
   path.frames = frames;
   const SimulatedSequence simulated = SimulateSequence(nominal, scene, camera, path, {});
+  {
+    // First, so that any warming up of the process counts against the edges alone.
+    TrackerOptions edges_alone;
+    edges_alone.photometric.weight = 0;
+    const Run edges = TrackOurs(nominal, camera, simulated.cam_from_world[0], simulated.frames, edges_alone);
+    std::printf("simulated: the edges alone (--photometric-weight 0): tracking %.1f ms a frame, %d lost\n", edges.ms,
+                edges.lost);
+  }
   const Run tracked = TrackOurs(nominal, camera, simulated.cam_from_world[0], simulated.frames);
   std::printf("simulated: %d frames 1920x1080, 10 elements, tracking %.1f ms a frame, %d lost\n", frames, tracked.ms,
               tracked.lost);

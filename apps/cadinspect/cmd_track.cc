@@ -113,6 +113,12 @@ Action RegisterTrack(CLI::App& app) {
                  "... and wins when its outline's support share is higher by this")->capture_default_str();
   app.add_option("--point-redetect", o->handheld.tracker.point_redetect_frames,
                  "corners are detected afresh every this many frames")->capture_default_str();
+  app.add_option("--photometric-weight", o->handheld.tracker.photometric.weight,
+                 "weight of the dense photometric term (a keyframe's grey levels on the CAD) against the edges; "
+                 "0: the edges alone")->capture_default_str();
+  app.add_option("--keyframe-deg", o->handheld.tracker.photometric.keyframe_deg,
+                 "the photometric term takes a new keyframe once the camera turned this far from the last")
+      ->capture_default_str();
   app.add_option("--lost-inliers", o->handheld.tracker.min_inlier_share,
                  "inlier share below which a frame is lost")->capture_default_str();
   app.add_option("--lost-support", o->handheld.tracker.min_support_share,
@@ -205,6 +211,7 @@ Action RegisterTrack(CLI::App& app) {
                         {"inlier_share", f.inlier_share},
                         {"median_edge_distance_px", f.median_px},
                         {"edgelets", f.edgelets},
+                        {"photometric_points", f.photometric_points},
                         {"state", ToString(f.state)},
                         {"prediction", f.prediction},
                         {"note", f.note}});

@@ -190,6 +190,7 @@ if [ -d "$cube_seq" ]; then
   # The hand-held mode on ViSP's real cube sequence: every frame tracked, both parts ok.
   check track-cube-seq 0 '100 frames, 0 lost, [0-9]+ inspected' -- "$bin" track "$cube_seq" --out "$work/track"
   check track-poses 0 '"cadinspect.track/1"' -- grep '"format"' "$work/track/poses.json"
+  check track-photometric-points 0 '"photometric_points": [1-9]' -- grep -m1 '"photometric_points": [1-9]' "$work/track/poses.json"
   check track-result-ok 0 '"inspected_frames"' -- grep '"inspected_frames"' "$work/track/result.json"
   for f in report.html overlay.mp4; do
     if [ -s "$work/track/$f" ]; then pass "track wrote $f"; else fail "track did not write $f"; fi
@@ -239,6 +240,7 @@ cp "$work/ds/assembly.json" "$work/badseq/" && cp -r "$work/ds/meshes" "$work/ba
 echo '{"format": "cadinspect.sequence/1", "camera": {"model": "pinhole", "width": 64, "height": 48, "fx": 50, "fy": 50, "cx": 32, "cy": 24, "distortion": [0, 0, 0, 0, 0]}, "first_cam_from_world": [1,0,0,0, 0,1,0,0, 0,0,1,300, 0,0,0,1], "frames": ["frames/0.png"]}' > "$work/badseq/sequence.json"
 check track-missing-frame 2 'sequence.json: key .frames\[0\].*not found' -- "$bin" track "$work/badseq" --out "$work/track2"
 check track-not-a-folder 2 'sequence folder' -- "$bin" track "$work/nothing" --out "$work/track3"
+check track-bad-photometric-weight 2 'photometric_weight.*expected >= 0' -- "$bin" track "$work/seq" --out "$work/track4" --photometric-weight -1
 # calibrate on simulated chessboard images (the truth: camera_truth.json)
 check simulate-boards 0 'wrote 8 board images' -- "$bin" simulate --boards 8 --out "$work/cal"
 check calibrate 0 'wrote .*camera.json: fx' -- "$bin" calibrate --images "$work/cal/boards" --board 9x6:25mm --out "$work/cal/camera.json"

@@ -36,7 +36,8 @@ PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyr
                                        const Rigid3& believed,
                                        const Assembly& assembly, const Raycaster& raycaster,
                                        const std::vector<std::vector<Edgelet>>& part_edgelets,
-                                       const PoseRefinementOptions& options, const FilterOptions& filter) {
+                                       const PoseRefinementOptions& options, const FilterOptions& filter,
+                                       const PoseCostTerm* extra) {
   options.Check();
   CADINSPECT_CHECK(!pyramid.empty() && pyramid[0] != nullptr) << "an edge pyramid of at least one level";
   PoseRefinementResult result;
@@ -85,7 +86,7 @@ PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyr
   std::vector<double> residuals;
   std::vector<Eigen::Matrix<double, 1, 6>> rows;
   // One Gauss-Newton run on one pyramid level; returns false when it had to stop.
-  auto run_level = [&](const ImageEdges& edges, const Camera& camera, int iterations, bool finest) {
+  auto run_level = [&](const ImageEdges& edges, const Camera& camera, int iterations, bool finest, int level) {
   MatchOptions match;
   match.max_orientation_deg = options.max_orientation_deg;
   for (int iteration = 0; iteration < iterations; ++iteration) {
@@ -139,6 +140,23 @@ PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyr
       result.stop_reason = "too few inliers";
       return false;
     }
+    // The extra term, jointly: both systems made dimensionless by their own scale.
+    result.extra_inliers = 0;
+    // Once the edges have brought the pose near (the finest level, the search narrowed):
+    // a photometric term's basin is a fraction of its texture's scale, and from a start
+    // several pixels off (fast motion) it pulled towards a wrong minimum (3.3 px at worst
+    // on the 60 deg/s test, against 2 px with the edges alone).
+    const bool narrowed = finest && iteration >= 3;
+    if (extra != nullptr && extra->weight() > 0 && narrowed) {
+      const TukeySystem other = extra->Build(pose, level, result.used_all_parts);
+      if (other.inliers > 0) {
+        const double edges_norm = 1.0 / (system.scale * system.scale);
+        const double other_norm = extra->weight() * inliers / static_cast<double>(other.inliers) / (other.scale * other.scale);
+        h = edges_norm * h + other_norm * other.h;
+        system.g = edges_norm * system.g + other_norm * other.g;
+        result.extra_inliers = other.inliers;
+      }
+    }
     // Levenberg-style damping keeps poorly constrained directions still.
     const double damping = 1e-6 * h.trace() / 6.0 + 1e-12;
     h.diagonal().array() += damping;
@@ -149,7 +167,9 @@ PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyr
     }
     pose = Rigid3::Exp(delta) * pose;
     ++result.iterations;
-    if (delta.head<3>().norm() < 1e-3 && delta.tail<3>().norm() < 1e-6) {
+    // (With an extra term, not before it has been solved with the edges.)
+    const bool joint_done = extra == nullptr || extra->weight() <= 0 || narrowed;
+    if (joint_done && delta.head<3>().norm() < 1e-3 && delta.tail<3>().norm() < 1e-6) {
       result.stop_reason = "converged";
       break;
     }
@@ -162,7 +182,7 @@ PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyr
   for (int level = levels - 1; level >= 0; --level) {
     const Camera level_camera = level == 0 ? camera : camera.Scaled(std::pow(0.5, level));
     if (!run_level(*pyramid[static_cast<std::size_t>(level)], level_camera,
-                   level == 0 ? options.max_iterations : options.coarse_iterations, level == 0) &&
+                   level == 0 ? options.max_iterations : options.coarse_iterations, level == 0, level) &&
         level == 0)
       break;
   }

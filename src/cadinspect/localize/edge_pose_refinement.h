@@ -15,9 +15,26 @@
 #include "cadinspect/compare/image_edges.h"
 #include "cadinspect/geometry/assembly.h"
 #include "cadinspect/geometry/edgelets.h"
+#include "cadinspect/localize/tukey_system.h"
 #include "cadinspect/render/raycaster.h"
 
 namespace cadinspect {
+
+// A second term of the refinement's cost, solved jointly with the edges (the tracker's
+// dense photometric term, localize/photometric_term.h). At each Gauss-Newton step the
+// edges' and the term's robust normal equations are each divided by their own robust
+// scale squared (so both are dimensionless) and added, the term's times
+// weight() x (the edges' inliers / its inliers): at weight 1 its residuals together
+// have as much say as the edges' together, however many pixels it has.
+class PoseCostTerm {
+ public:
+  virtual ~PoseCostTerm() = default;
+  // Its normal equations at `cam_from_world` on pyramid level `level` (0: full
+  // resolution, l: the camera scaled by 0.5^l), on the context's parts alone or on every
+  // part's (as the edges were chosen); inliers 0 when it has nothing to say there.
+  virtual TukeySystem Build(const Rigid3& cam_from_world, int level, bool all_parts) const = 0;
+  virtual double weight() const = 0;
+};
 
 struct PoseRefinementOptions {
   bool enabled = true;               // refine the believed pose before inspecting
@@ -47,6 +64,7 @@ struct PoseRefinementResult {
   int iterations = 0;
   double initial_median_px = 0;  // median |distance| to the matched edges before
   double final_median_px = 0;    // and after
+  int extra_inliers = 0;         // of the extra term at the last step (0: none, or it had nothing to say)
   std::string stop_reason;
 };
 
@@ -57,6 +75,7 @@ PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyr
                                        const Rigid3& believed_cam_from_world,
                                        const Assembly& assembly, const Raycaster& raycaster,
                                        const std::vector<std::vector<Edgelet>>& part_edgelets,
-                                       const PoseRefinementOptions& options, const FilterOptions& filter);
+                                       const PoseRefinementOptions& options, const FilterOptions& filter,
+                                       const PoseCostTerm* extra = nullptr);
 
 }  // namespace cadinspect

@@ -27,6 +27,7 @@ void TrackerOptions::Check() const {
   evidence.Check();
   view_edgelets.Check();
   filter.Check();
+  photometric.Check();
   if (recovery_pyramid_levels < 1 || recovery_pyramid_levels > 6)
     throw InputError("<options>", "recovery_pyramid_levels", "expected 1..6");
   if (!(min_inlier_share >= 0 && min_inlier_share <= 1)) throw InputError("<options>", "min_inlier_share", "expected 0..1");
@@ -79,7 +80,9 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   // The frame's pyramid, for the edges and for the points (their level at most
   // point_max_width_px wide).
   const int point_level = options_.point_prediction ? point_level_ : -1;
-  const std::vector<cv::Mat> images = HalvingPyramid(grey, std::max(refine.pyramid_levels, point_level + 1));
+  const bool dense = options_.photometric.weight > 0;
+  const std::vector<cv::Mat> images = HalvingPyramid(
+      grey, std::max({refine.pyramid_levels, point_level + 1, dense ? options_.photometric.levels : 1}));
   PointTracks followed;
   const cv::Mat point_image = point_level >= 0 ? images[static_cast<std::size_t>(point_level)] : cv::Mat();
   const bool have_points = options_.point_prediction && !lost_ && good_ >= 1 && !previous_.empty() &&
@@ -101,6 +104,7 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
     double context_quality = -1;  // the same for the context's parts alone (-1: too little context)
     std::vector<OutlinePoint> outline;
     int stride = 1;
+    double keyframe_visible = -1;  // the photometric keyframe's share visible from the start (-1: no term)
   };
   auto attempt = [&](const Rigid3& start) {
     Attempt a;
@@ -110,7 +114,14 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
       a.part_edgelets[p] = SelectViewEdgelets(*models_[p], *part.mesh, part.world_from_part, camera_, start,
                                               options_.view_edgelets);
     }
-    a.result = RefinePoseOnEdges(pyramid, camera_, start, assembly_, *raycaster_, a.part_edgelets, refine, options_.filter);
+    std::unique_ptr<PhotometricTerm> term;
+    if (dense && !keyframe_.empty()) {
+      term = std::make_unique<PhotometricTerm>(keyframe_, images, assembly_, camera_, start, *raycaster_,
+                                               options_.photometric);
+      a.keyframe_visible = term->visible_share();
+    }
+    a.result = RefinePoseOnEdges(pyramid, camera_, start, assembly_, *raycaster_, a.part_edgelets, refine,
+                                 options_.filter, term.get());
     if (!a.result.refined) return a;
     // The outline's support at the refined pose, every part's visible edgelets pooled,
     // thinned evenly: a share needs no more (and each costs a ray and 1 + 2 x shifts +
@@ -213,6 +224,7 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   frame.inlier_share = result.edgelets > 0 ? static_cast<double>(result.inliers) / result.edgelets : 0.0;
   frame.note = result.stop_reason;
   frame.quality = best.quality;
+  frame.photometric_points = result.extra_inliers;
   const bool good = passes(best);
   outline_ = std::move(best.outline);
   outline_stride_ = best.stride;
@@ -236,6 +248,16 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   }
   frame.cam_from_world = result.cam_from_world;
   frame.state = TrackState::kTracked;
+  // A new photometric keyframe when the view has moved on from the last one.
+  if (dense) {
+    const PhotometricOptions& photometric = options_.photometric;
+    const bool renew =
+        keyframe_.empty() || best.keyframe_visible < photometric.keyframe_visible_share ||
+        frame.cam_from_world.RotationAngleTo(keyframe_.cam_from_world) * 180 / std::numbers::pi > photometric.keyframe_deg ||
+        (frame.cam_from_world.Inverse().translation() - keyframe_.cam_from_world.Inverse().translation()).norm() >
+            photometric.keyframe_mm;
+    if (renew) keyframe_ = BuildPhotometricTemplate(images, assembly_, camera_, frame.cam_from_world, *raycaster_, photometric);
+  }
   if (options_.point_prediction) {
     // The points for the next frame: the tracks followed into this one, or corners
     // detected afresh in it (at its pose) when too few are left or they are old.

@@ -10,6 +10,11 @@
 // the refinement also starts from the recovery poses (SetRecoveryPoses: the planned
 // viewpoints, where guidance sends the operator), a few per frame in turn, and the
 // best of those that pass the lost tests takes the frame.
+//
+// Beside the edges, a dense photometric term (localize/photometric_term.h) joins the
+// refinement's last steps: a keyframe's grey levels on the CAD's surface, aligned to the
+// frame. The keyframe is a tracked frame, renewed when the view has moved on from it
+// (TrackerOptions::photometric; weight 0 gives the edges alone).
 #pragma once
 
 #include <Eigen/Core>
@@ -27,6 +32,7 @@
 #include "cadinspect/geometry/assembly.h"
 #include "cadinspect/geometry/edgelets.h"
 #include "cadinspect/localize/edge_pose_refinement.h"
+#include "cadinspect/localize/photometric_term.h"
 #include "cadinspect/render/raycaster.h"
 
 namespace cadinspect {
@@ -55,6 +61,10 @@ struct TrackerOptions {
   int recovery_after_lost = 2;          // lost frames in a row before the recovery poses are tried
   int recovery_poses_per_frame = 4;     // recovery poses tried per lost frame, in turn
   int quality_max_edgelets = 1500;      // the quality is counted on at most this many visible edgelets, evenly thinned (0: all)
+  // The dense photometric term beside the edges (localize/photometric_term.h): a
+  // keyframe's grey levels on the CAD's surface, aligned jointly with the edges (weight
+  // 0.5 of the edges' say; 0: the edges alone). docs/HANDHELD.md has its figures.
+  PhotometricOptions photometric;
   EvidenceOptions evidence;
   ViewEdgeletOptions view_edgelets;
   FilterOptions filter;
@@ -75,6 +85,7 @@ struct TrackedFrame {
   double inlier_share = 0;     // of the refinement's edgelets
   double median_px = 0;        // final median edge distance of the refinement
   int edgelets = 0;            // visible edgelets used
+  int photometric_points = 0;  // the keyframe's points in the photometric term's last step (0: off or nothing to say)
   std::string note;            // the refinement's stop reason, and why lost
 };
 
@@ -131,6 +142,8 @@ class EdgeTracker {
   int point_level_ = 0;        // the points' pyramid level (from the camera's width)
   std::array<Eigen::Vector3d, 8> box_corners_;  // the assembly's world bounding box
   PointTracks tracks_;
+  PhotometricTemplate keyframe_;
+  PhotometricTemplate last_template_;  // the photometric term's keyframe (empty: none yet, or the term is off)
   std::vector<OutlinePoint> outline_;
   int outline_stride_ = 1;
 };

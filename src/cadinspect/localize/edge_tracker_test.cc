@@ -1,11 +1,11 @@
 // The CAD-based tracker on the real cube sequence (ViSP's, 640 x 480; the reference poses
 // are ViSP's own tracker's, about 1.2 px from the image edges): never lost, and the
 // model's vertices projected with our pose within 1.5 px RMS of the reference's in the
-// median (issue 18's bar). Issue 18 asks for 2 px on every frame; we reach 2.3 px at
-// worst (frame 63). The reference jitters: the second difference of its projected
-// vertices has a median of 0.85 px and reaches 5.7 px, ours 0.18 and 0.9 px
-// (docs/HANDHELD.md), so part of that worst frame is the reference's. The bound below
-// guards what we reach.
+// median (issue 18's bar). Issue 18 asks for 2 px on every frame; we reach 2.28 px at
+// worst (frame 91; 2.32 px with the edges alone, at frame 63). The worst frames are those
+// where the reference jumps: the second difference of its projected vertices has a
+// median of 0.85 px and reaches 5.7 px, ours 0.18 and 0.9 px (docs/HANDHELD.md). The
+// bound below guards what we reach.
 #include "cadinspect/localize/edge_tracker.h"
 
 #include <gtest/gtest.h>

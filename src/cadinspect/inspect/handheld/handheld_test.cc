@@ -70,10 +70,10 @@ TEST(HandheldTest, TheRealCubeSequenceIsTrackedAndItsPresentPartsAreOk) {
 // the mode's own video writer into a sequence folder with "video" instead of "frames",
 // then tracked and inspected as a video. OpenCV's writer compresses hard (about 240
 // kbit/s here, where a phone records several Mbit/s): 8 x 8 block edges, and the cube's
-// texture smeared. On it the tracker is never lost, 1.12 px from the reference in the
-// median, but 3.14 px at worst (frames 34-37, against 1.6 px on the PNG frames): over
-// the 3 px that other real sequences are held to. The bound guards what we reach
-// (docs/HANDHELD.md).
+// texture smeared. On it the tracker is never lost, 1.13 px from the reference in the
+// median and 2.50 px at worst, within the 3 px that other real sequences are held to.
+// The edges alone (no photometric term) reach 3.14 px there (frames 34-37, against 1.6
+// px on the PNG frames; docs/HANDHELD.md).
 TEST(HandheldTest, TheRealCubeSequenceAsAnH264VideoIsTrackedAsWell) {
   CADINSPECT_REQUIRE_SHARED("video-dev/cube_seq");
   const std::filesystem::path shared = testing::SharedData("video-dev/cube_seq");
@@ -112,8 +112,10 @@ TEST(HandheldTest, TheRealCubeSequenceAsAnH264VideoIsTrackedAsWell) {
                                          video.truth->cam_from_world.at(frame.index)));
   }
   std::sort(errors.begin(), errors.end());
+  RecordProperty("median_px", std::to_string(errors[errors.size() / 2]));
+  RecordProperty("max_px", std::to_string(errors.back()));
   EXPECT_LE(errors[errors.size() / 2], 1.5);
-  EXPECT_LE(errors.back(), 3.5);
+  EXPECT_LE(errors.back(), 3.0);  // issue 18's bar for other real sequences (2.5 px with the photometric term, 3.14 px without)
   for (const ElementResult& element : result.inspection.elements)
     EXPECT_EQ(element.decision, Decision::kOk) << element.name << ": " << element.reason << " " << element.explanation;
 }
@@ -203,6 +205,7 @@ TEST(HandheldTest, ASimulatedSequenceIsTrackedWithinAPixelAndItsDefectsFound) {
     const double error = ReprojectionErrorPx(nominal, camera, frame.cam_from_world, sequence.truth->cam_from_world.at(frame.index));
     worst = std::max(worst, error);
   }
+  RecordProperty("max_px", std::to_string(worst));
   EXPECT_EQ(lost, 0);
   EXPECT_LE(worst, 1.0);
   for (const ElementResult& element : result.inspection.elements) {
