@@ -29,7 +29,14 @@ double Texture(const Eigen::Vector3d& p) {
 struct TexturedBox {
   Assembly assembly;
   Camera camera = Camera::Pinhole(480, 360, 520, 520, 239.5, 179.5);
+  Rigid3 key = Rigid3::LookAt({260, -280, 190}, {0, 0, 0}, {0, 0, 1});  // the keyframe's camera: three faces seen
   std::unique_ptr<Raycaster> raycaster;
+  // The camera moved from the keyframe's by (mm, mm, mm, deg, deg, deg) of a left twist.
+  Rigid3 Moved(double x, double y, double z, double rx, double ry, double rz) const {
+    Eigen::Matrix<double, 6, 1> twist;
+    twist << x, y, z, rx * kDeg, ry * kDeg, rz * kDeg;
+    return Rigid3::Exp(twist) * key;
+  }
   TexturedBox() {
     Part box;
     box.name = "box";
@@ -84,11 +91,9 @@ double PixelsApart(const TexturedBox& scene, const Rigid3& a, const Rigid3& b) {
 
 TEST(PhotometricTermTest, AlignsAFrameToTheKeyframeOnTheCad) {
   const TexturedBox scene;
-  const Rigid3 key = Rigid3::LookAt({260, -280, 190}, {0, 0, 0}, {0, 0, 1});
+  const Rigid3& key = scene.key;
   // The frame: the camera moved 4 mm and turned 1.5 degrees.
-  Eigen::Matrix<double, 6, 1> motion;
-  motion << 3, -2, 1.5, 0.6 * kDeg, -1.2 * kDeg, 0.5 * kDeg;
-  const Rigid3 truth = Rigid3::Exp(motion) * key;
+  const Rigid3 truth = scene.Moved(3, -2, 1.5, 0.6, -1.2, 0.5);
   PhotometricOptions options;
   options.weight = 1;
   const PhotometricTemplate keyframe =
@@ -120,7 +125,7 @@ TEST(PhotometricTermTest, AlignsAFrameToTheKeyframeOnTheCad) {
 
 TEST(PhotometricTermTest, LeavesOutWhatTheFrameCannotSee) {
   const TexturedBox scene;
-  const Rigid3 key = Rigid3::LookAt({260, -280, 190}, {0, 0, 0}, {0, 0, 1});
+  const Rigid3& key = scene.key;
   PhotometricOptions options;
   options.weight = 1;
   const PhotometricTemplate keyframe =
@@ -150,10 +155,8 @@ TEST(PhotometricTermTest, LeavesOutWhatTheFrameCannotSee) {
 // the term's own, nearer the term's as its weight grows.
 TEST(PhotometricTermTest, JointWithTheEdgesItWeighsAsItsWeightSays) {
   const TexturedBox scene;
-  const Rigid3 key = Rigid3::LookAt({260, -280, 190}, {0, 0, 0}, {0, 0, 1});
-  Eigen::Matrix<double, 6, 1> motion;
-  motion << 1.5, -1, 0.5, 0.3 * kDeg, -0.5 * kDeg, 0.2 * kDeg;
-  const Rigid3 truth = Rigid3::Exp(motion) * key;
+  const Rigid3& key = scene.key;
+  const Rigid3 truth = scene.Moved(1.5, -1, 0.5, 0.3, -0.5, 0.2);
   const cv::Mat image = scene.Image(truth);
   const std::vector<cv::Mat> frame = HalvingPyramid(image, 2);
   const GradientEvidence evidence = ComputeGradientEvidence(image);
