@@ -100,7 +100,7 @@ Run TrackPhotometricAlone(const Assembly& assembly, const Camera& camera, const 
       const PhotometricTerm term(keyframe, pyramid, assembly, camera, pose, raycaster, options);
       pose = AlignPhotometric(term, pose, options.levels, true);
     }
-    keyframe = BuildPhotometricTemplate(pyramid, assembly, camera, pose, raycaster, options);
+    keyframe = BuildPhotometricTemplate(pyramid, assembly.WorldBoundingBox(), camera, pose, raycaster, options);
     before_last = last;
     last = pose;
     run.poses.push_back(pose);

@@ -75,6 +75,19 @@ Eigen::Vector2d Camera::Undistort(const Eigen::Vector2d& distorted) const {
   return p;
 }
 
+bool Camera::ProjectBox(const Eigen::AlignedBox3d& box_in_world, const Rigid3& cam_from_world,
+                        Eigen::AlignedBox2d* pixels) const {
+  Eigen::AlignedBox2d seen;
+  for (int c = 0; c < 8; ++c) {
+    Eigen::Vector2d pixel;
+    if (!Project(cam_from_world * box_in_world.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c)), &pixel))
+      return false;
+    seen.extend(pixel);
+  }
+  *pixels = seen;
+  return true;
+}
+
 bool Camera::Project(const Eigen::Vector3d& point_in_cam, Eigen::Vector2d* pixel) const {
   CADINSPECT_CHECK(valid()) << "camera not initialised";
   if (model_ == CameraModel::kTelecentric) {

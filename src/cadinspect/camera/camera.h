@@ -5,6 +5,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include <array>
 #include <string>
@@ -48,6 +49,11 @@ class Camera {
   // camera's point is not in front of it (z <= 1e-9). The pixel may be outside the
   // image: see IsInside.
   bool Project(const Eigen::Vector3d& point_in_cam, Eigen::Vector2d* pixel) const;
+  // The pixel box of a world box's eight corners seen from `cam_from_world` (where in the
+  // image something inside the box can be). False (*pixels untouched) when a corner is
+  // not in front of the camera.
+  bool ProjectBox(const Eigen::AlignedBox3d& box_in_world, const Rigid3& cam_from_world,
+                  Eigen::AlignedBox2d* pixels) const;
   // d pixel / d point_in_cam (2x3), including distortion.
   Eigen::Matrix<double, 2, 3> ProjectJacobian(const Eigen::Vector3d& point_in_cam) const;
   // d pixel / d twist for a left perturbation cam_from_world <- Exp(twist) *

@@ -15,6 +15,9 @@
 namespace cadinspect {
 namespace {
 
+// Iterations on the finest level with the wide search, before it narrows to the final one.
+constexpr int kWideIterations = 3;
+
 struct Sample {
   Eigen::Vector3d point_in_world;
   Eigen::Vector3d direction_in_world;
@@ -91,7 +94,7 @@ PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyr
   match.max_orientation_deg = options.max_orientation_deg;
   for (int iteration = 0; iteration < iterations; ++iteration) {
     match.search_half_length_px =
-        (!finest || iteration < 3) ? options.search_half_length_px : options.final_search_half_length_px;
+        (!finest || iteration < kWideIterations) ? options.search_half_length_px : options.final_search_half_length_px;
     residuals.clear();
     rows.clear();
     // Matches in parallel into per-sample slots, gathered in sample order (deterministic).
@@ -146,7 +149,7 @@ PoseRefinementResult RefinePoseOnEdges(const std::vector<const ImageEdges*>& pyr
     // a photometric term's basin is a fraction of its texture's scale, and from a start
     // several pixels off (fast motion) it pulled towards a wrong minimum (3.3 px at worst
     // on the 60 deg/s test, against 2 px with the edges alone).
-    const bool narrowed = finest && iteration >= 3;
+    const bool narrowed = finest && iteration >= kWideIterations;
     if (extra != nullptr && extra->weight() > 0 && narrowed) {
       const TukeySystem other = extra->Build(pose, level, result.used_all_parts);
       if (other.inliers > 0) {

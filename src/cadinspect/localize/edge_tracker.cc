@@ -53,8 +53,8 @@ EdgeTracker::EdgeTracker(const Assembly& assembly, const Camera& camera, const R
   options_.Check();
   models_ = ComputeEdgeletModels(assembly_);
   last_ = before_last_ = first_cam_from_world;
-  const Eigen::AlignedBox3d box = assembly_.WorldBoundingBox();
-  for (int c = 0; c < 8; ++c) box_corners_[c] = box.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c));
+  world_box_ = assembly_.WorldBoundingBox();
+  for (int c = 0; c < 8; ++c) box_corners_[c] = world_box_.corner(static_cast<Eigen::AlignedBox3d::CornerType>(c));
   for (int width = camera_.width(); width > options_.point_max_width_px; width = (width + 1) / 2) ++point_level_;
 }
 
@@ -81,8 +81,7 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
   // point_max_width_px wide).
   const int point_level = options_.point_prediction ? point_level_ : -1;
   const bool dense = options_.photometric.weight > 0;
-  const std::vector<cv::Mat> images = HalvingPyramid(
-      grey, std::max({refine.pyramid_levels, point_level + 1, dense ? options_.photometric.levels : 1}));
+  const std::vector<cv::Mat> images = HalvingPyramid(grey, std::max(refine.pyramid_levels, point_level + 1));
   PointTracks followed;
   const cv::Mat point_image = point_level >= 0 ? images[static_cast<std::size_t>(point_level)] : cv::Mat();
   const bool have_points = options_.point_prediction && !lost_ && good_ >= 1 && !previous_.empty() &&
@@ -256,7 +255,7 @@ TrackedFrame EdgeTracker::Track(const cv::Mat& grey, int index) {
         frame.cam_from_world.RotationAngleTo(keyframe_.cam_from_world) * 180 / std::numbers::pi > photometric.keyframe_deg ||
         (frame.cam_from_world.Inverse().translation() - keyframe_.cam_from_world.Inverse().translation()).norm() >
             photometric.keyframe_mm;
-    if (renew) keyframe_ = BuildPhotometricTemplate(images, assembly_, camera_, frame.cam_from_world, *raycaster_, photometric);
+    if (renew) keyframe_ = BuildPhotometricTemplate(images, world_box_, camera_, frame.cam_from_world, *raycaster_, photometric);
   }
   if (options_.point_prediction) {
     // The points for the next frame: the tracks followed into this one, or corners
@@ -300,14 +299,8 @@ EdgeTracker::PointTracks EdgeTracker::DetectPoints() const {
   // Corners only where the assembly can be: its box projected at the last pose (the
   // detector's cost is the area it looks at).
   Eigen::AlignedBox2d seen;
-  for (const Eigen::Vector3d& corner : box_corners_) {
-    Eigen::Vector2d pixel;
-    if (!camera_.Project(last_ * corner, &pixel)) {
-      seen = Eigen::AlignedBox2d(Eigen::Vector2d(0, 0), Eigen::Vector2d(camera_.width(), camera_.height()));
-      break;
-    }
-    seen.extend(pixel);
-  }
+  if (!camera_.ProjectBox(world_box_, last_, &seen))
+    seen = Eigen::AlignedBox2d(Eigen::Vector2d(0, 0), Eigen::Vector2d(camera_.width(), camera_.height()));
   const cv::Rect area = cv::Rect(static_cast<int>(std::floor(seen.min().x() / scale)) - 8,
                                  static_cast<int>(std::floor(seen.min().y() / scale)) - 8,
                                  static_cast<int>(std::ceil(seen.sizes().x() / scale)) + 16,

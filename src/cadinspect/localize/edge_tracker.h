@@ -140,7 +140,8 @@ class EdgeTracker {
   cv::Mat previous_;
   std::vector<cv::Mat> previous_pyramid_;  // Lucas-Kanade's pyramid of previous_ (empty: build it)
   int point_level_ = 0;        // the points' pyramid level (from the camera's width)
-  std::array<Eigen::Vector3d, 8> box_corners_;  // the assembly's world bounding box
+  Eigen::AlignedBox3d world_box_;                // the assembly's world bounding box ...
+  std::array<Eigen::Vector3d, 8> box_corners_;  // ... and its corners
   PointTracks tracks_;
   PhotometricTemplate keyframe_;
   PhotometricTemplate last_template_;  // the photometric term's keyframe (empty: none yet, or the term is off)

@@ -5,11 +5,10 @@
 // not used.
 #include "cadinspect/localize/photometric_term.h"
 
-#include <Eigen/Cholesky>
 #include <gtest/gtest.h>
+#include <Eigen/Cholesky>
 
 #include <cmath>
-
 
 #include "cadinspect/compare/gradient_evidence.h"
 #include "cadinspect/compare/image_edges.h"
@@ -23,13 +22,15 @@ namespace {
 using testing::kDeg;
 
 double Texture(const Eigen::Vector3d& p) {
-  return 120 + 70 * std::sin(0.07 * p.x() + 0.05 * p.y() - 0.04 * p.z()) + 40 * std::cos(0.06 * p.z() - 0.05 * p.x() + 0.08 * p.y());
+  return 120 + 70 * std::sin(0.07 * p.x() + 0.05 * p.y() - 0.04 * p.z()) +
+         40 * std::cos(0.06 * p.z() - 0.05 * p.x() + 0.08 * p.y());
 }
 
 struct TexturedBox {
   Assembly assembly;
   Camera camera = Camera::Pinhole(480, 360, 520, 520, 239.5, 179.5);
-  Rigid3 key = Rigid3::LookAt({260, -280, 190}, {0, 0, 0}, {0, 0, 1});  // the keyframe's camera: three faces seen
+  Rigid3 key = Rigid3::LookAt({260, -280, 190}, {0, 0, 0},
+                              {0, 0, 1});  // the keyframe's camera: three faces seen
   std::unique_ptr<Raycaster> raycaster;
   // The camera moved from the keyframe's by (mm, mm, mm, deg, deg, deg) of a left twist.
   Rigid3 Moved(double x, double y, double z, double rx, double ry, double rz) const {
@@ -52,14 +53,17 @@ struct TexturedBox {
     for (int y = 0; y < image.rows; ++y)
       for (int x = 0; x < image.cols; ++x) {
         const Ray3 r = camera.Unproject(Eigen::Vector2d(x, y));
-        rays.push_back({world_from_cam * r.origin, world_from_cam.Rotate(r.direction).normalized()});
+        rays.push_back(
+            {world_from_cam * r.origin, world_from_cam.Rotate(r.direction).normalized()});
       }
     const std::vector<RayHit> hits = raycaster->Cast(rays);
     for (int y = 0; y < image.rows; ++y)
       for (int x = 0; x < image.cols; ++x) {
         const std::size_t k = static_cast<std::size_t>(y * image.cols + x);
-        const double v = hits[k].hit() ? Texture(rays[k].origin + static_cast<double>(hits[k].distance) * rays[k].direction)
-                                       : 25.0;
+        const double v = hits[k].hit()
+                             ? Texture(rays[k].origin +
+                                       static_cast<double>(hits[k].distance) * rays[k].direction)
+                             : 25.0;
         image.at<std::uint8_t>(y, x) = cv::saturate_cast<std::uint8_t>(gain * v + offset);
       }
     return image;
@@ -84,7 +88,8 @@ double PixelsApart(const TexturedBox& scene, const Rigid3& a, const Rigid3& b) {
   for (int c = 0; c < 8; ++c) {
     const Eigen::Vector3d corner(c & 1 ? 50 : -50, c & 2 ? 40 : -40, c & 4 ? 30 : -30);
     Eigen::Vector2d pa, pb;
-    if (scene.camera.Project(a * corner, &pa) && scene.camera.Project(b * corner, &pb)) sum += (pa - pb).squaredNorm(), ++n;
+    if (scene.camera.Project(a * corner, &pa) && scene.camera.Project(b * corner, &pb))
+      sum += (pa - pb).squaredNorm(), ++n;
   }
   return std::sqrt(sum / n);
 }
@@ -96,8 +101,9 @@ TEST(PhotometricTermTest, AlignsAFrameToTheKeyframeOnTheCad) {
   const Rigid3 truth = scene.Moved(3, -2, 1.5, 0.6, -1.2, 0.5);
   PhotometricOptions options;
   options.weight = 1;
-  const PhotometricTemplate keyframe =
-      BuildPhotometricTemplate(HalvingPyramid(scene.Image(key), 2), scene.assembly, scene.camera, key, *scene.raycaster, options);
+  const PhotometricTemplate keyframe = BuildPhotometricTemplate(
+      HalvingPyramid(scene.Image(key), 2), scene.assembly.WorldBoundingBox(), scene.camera, key,
+      *scene.raycaster, options);
   ASSERT_GT(keyframe.points_in_world.size(), 300u);
   ASSERT_EQ(keyframe.grey.size(), 2u);
   // Every point lies on the box's surface, and its grey level is the texture's there.
@@ -108,9 +114,11 @@ TEST(PhotometricTermTest, AlignsAFrameToTheKeyframeOnTheCad) {
     EXPECT_NEAR(out, 0.0, 1e-3);
     worst_grey = std::max(worst_grey, std::abs(keyframe.grey[0][i] - Texture(p)));
   }
-  EXPECT_LT(worst_grey, 4.0);  // bilinear on an 8-bit image of a texture of about 10 grey levels a pixel
+  EXPECT_LT(worst_grey,
+            4.0);  // bilinear on an 8-bit image of a texture of about 10 grey levels a pixel
   const std::vector<cv::Mat> frame = HalvingPyramid(scene.Image(truth), 2);
-  const PhotometricTerm term(keyframe, frame, scene.assembly, scene.camera, key, *scene.raycaster, options);
+  const PhotometricTerm term(keyframe, frame, scene.assembly, scene.camera, key, *scene.raycaster,
+                             options);
   EXPECT_GT(term.visible_share(), 0.95);
   ASSERT_GT(PixelsApart(scene, key, truth), 8.0);
   const Rigid3 aligned = Align(term, key, 2);
@@ -119,7 +127,8 @@ TEST(PhotometricTermTest, AlignsAFrameToTheKeyframeOnTheCad) {
 
   // A brighter exposure: the gain and offset are fitted, the pose is the same.
   const std::vector<cv::Mat> brighter = HalvingPyramid(scene.Image(truth, 1.25, -12), 2);
-  const PhotometricTerm gained(keyframe, brighter, scene.assembly, scene.camera, key, *scene.raycaster, options);
+  const PhotometricTerm gained(keyframe, brighter, scene.assembly, scene.camera, key,
+                               *scene.raycaster, options);
   EXPECT_LT(PixelsApart(scene, Align(gained, key, 2), truth), 0.15);
 }
 
@@ -128,12 +137,14 @@ TEST(PhotometricTermTest, LeavesOutWhatTheFrameCannotSee) {
   const Rigid3& key = scene.key;
   PhotometricOptions options;
   options.weight = 1;
-  const PhotometricTemplate keyframe =
-      BuildPhotometricTemplate(HalvingPyramid(scene.Image(key), 2), scene.assembly, scene.camera, key, *scene.raycaster, options);
+  const PhotometricTemplate keyframe = BuildPhotometricTemplate(
+      HalvingPyramid(scene.Image(key), 2), scene.assembly.WorldBoundingBox(), scene.camera, key,
+      *scene.raycaster, options);
   // From the opposite side the keyframe's three faces are all hidden.
   const Rigid3 behind = Rigid3::LookAt({-260, 280, -190}, {0, 0, 0}, {0, 0, 1});
   const std::vector<cv::Mat> frame = HalvingPyramid(scene.Image(behind), 2);
-  const PhotometricTerm term(keyframe, frame, scene.assembly, scene.camera, behind, *scene.raycaster, options);
+  const PhotometricTerm term(keyframe, frame, scene.assembly, scene.camera, behind,
+                             *scene.raycaster, options);
   EXPECT_EQ(term.visible(), 0);
   EXPECT_EQ(term.Build(behind, 0, true).inliers, 0);
   // The part is not context (it is the context here: inspect false); as an element under
@@ -142,8 +153,8 @@ TEST(PhotometricTermTest, LeavesOutWhatTheFrameCannotSee) {
   Part element = scene.assembly.parts[0];
   element.inspect = true;
   tested.AddPart(element);
-  const PhotometricTerm on_element(keyframe, HalvingPyramid(scene.Image(key), 2), tested, scene.camera, key,
-                                   *scene.raycaster, options);
+  const PhotometricTerm on_element(keyframe, HalvingPyramid(scene.Image(key), 2), tested,
+                                   scene.camera, key, *scene.raycaster, options);
   EXPECT_GT(on_element.visible(), 300);
   EXPECT_EQ(on_element.Build(key, 0, false).inliers, 0);
   EXPECT_GT(on_element.Build(key, 0, true).inliers, 300);
@@ -172,16 +183,19 @@ TEST(PhotometricTermTest, JointWithTheEdgesItWeighsAsItsWeightSays) {
   auto refined = [&](const PhotometricTemplate& keyframe, double weight, int* extra_inliers) {
     PhotometricOptions options;
     options.weight = weight;
-    const PhotometricTerm term(keyframe, frame, scene.assembly, scene.camera, key, *scene.raycaster, options);
+    const PhotometricTerm term(keyframe, frame, scene.assembly, scene.camera, key, *scene.raycaster,
+                               options);
     const PoseRefinementResult result =
-        RefinePoseOnEdges(pyramid, scene.camera, key, scene.assembly, *scene.raycaster, edgelets, refine, filter, &term);
+        RefinePoseOnEdges(pyramid, scene.camera, key, scene.assembly, *scene.raycaster, edgelets,
+                          refine, filter, &term);
     EXPECT_TRUE(result.refined) << result.stop_reason;
     *extra_inliers = result.extra_inliers;
     return result.cam_from_world;
   };
   PhotometricOptions options;
   const std::vector<cv::Mat> key_images = HalvingPyramid(scene.Image(key), 2);
-  const PhotometricTemplate right = BuildPhotometricTemplate(key_images, scene.assembly, scene.camera, key, *scene.raycaster, options);
+  const PhotometricTemplate right = BuildPhotometricTemplate(
+      key_images, scene.assembly.WorldBoundingBox(), scene.camera, key, *scene.raycaster, options);
   int inliers = 0;
   const double edges_alone = PixelsApart(scene, refined(right, 0.0, &inliers), truth);
   EXPECT_EQ(inliers, 0);
@@ -191,15 +205,19 @@ TEST(PhotometricTermTest, JointWithTheEdgesItWeighsAsItsWeightSays) {
 
   // The keyframe's grey levels on points 1.5 mm off: the term alone lands elsewhere.
   const Rigid3 shifted = Rigid3(Eigen::Matrix3d::Identity(), Eigen::Vector3d(1.5, 0, 0)) * key;
-  PhotometricTemplate wrong = BuildPhotometricTemplate(key_images, scene.assembly, scene.camera, shifted, *scene.raycaster, options);
+  PhotometricTemplate wrong =
+      BuildPhotometricTemplate(key_images, scene.assembly.WorldBoundingBox(), scene.camera, shifted,
+                               *scene.raycaster, options);
   options.weight = 1;
-  const PhotometricTerm alone_term(wrong, frame, scene.assembly, scene.camera, key, *scene.raycaster, options);
+  const PhotometricTerm alone_term(wrong, frame, scene.assembly, scene.camera, key,
+                                   *scene.raycaster, options);
   const Rigid3 alone = AlignPhotometric(alone_term, key, 2, true);
   const double term_alone = PixelsApart(scene, alone, truth);
   ASSERT_GT(term_alone, 1.0);
   // Farther from the exact pose, nearer the term's own, as the weight grows (0.21 px at
   // 0.5 and 1.9 px at 4 when written, the term alone 1.9 px: the edges are the sharper).
-  double previous_off = edges_alone, previous_to_alone = PixelsApart(scene, refined(wrong, 0.0, &inliers), alone);
+  double previous_off = edges_alone,
+         previous_to_alone = PixelsApart(scene, refined(wrong, 0.0, &inliers), alone);
   for (const double weight : {0.5, 2.0, 4.0}) {
     const Rigid3 pose = refined(wrong, weight, &inliers);
     const double off = PixelsApart(scene, pose, truth), to_alone = PixelsApart(scene, pose, alone);
