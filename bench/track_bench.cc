@@ -356,6 +356,8 @@ int main(int argc, char** argv) {
       const Accuracy alone_accuracy = AgainstReference(sequence, alone.poses);
       std::printf("real %s, the photometric term alone, frame to frame: %.1f ms a frame, median %.2f px, max %.2f px\n",
                   sequence.name.c_str(), alone.ms, alone_accuracy.median_px, alone_accuracy.max_px);
+      if (per_frame)
+        for (const auto& f : alone_accuracy.per_frame) std::printf("term alone, frame %d: %.2f px\n", f.index, f.px);
     }
     if (per_frame)
       for (const auto& f : ours_accuracy.per_frame)

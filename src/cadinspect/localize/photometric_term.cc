@@ -288,7 +288,7 @@ Rigid3 AlignPhotometric(const PhotometricTerm& term, const Rigid3& start, int le
     for (int i = 0; i < 15; ++i) {
       TukeySystem system = term.Build(pose, level, all_parts);
       if (system.inliers == 0) break;
-      system.h.diagonal().array() += 1e-6 * system.h.trace() / 6.0 + 1e-12;
+      // (No damping: the system is well posed wherever the term has its min_points.)
       const Eigen::Matrix<double, 6, 1> delta = -system.h.ldlt().solve(system.g);
       if (!delta.allFinite()) return start;
       pose = Rigid3::Exp(delta) * pose;
